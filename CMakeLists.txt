@@ -1,0 +1,53 @@
+cmake_minimum_required(VERSION 3.20)
+project(copterhealth VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(COPTERHEALTH_BUILD_TESTS "Build the unit tests" ON)
+option(COPTERHEALTH_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(CLI11 REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+
+# Built-in scenarios live as YAML files in scenarios/ and are embedded in the library.
+include(cmake/EmbedScenarios.cmake)
+embed_scenarios(${CMAKE_CURRENT_BINARY_DIR}/generated/builtin_scenarios.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/scenarios/paper.yaml
+  ${CMAKE_CURRENT_SOURCE_DIR}/scenarios/marginal.yaml
+  ${CMAKE_CURRENT_SOURCE_DIR}/scenarios/ramp.yaml)
+
+# One library target: every translation unit under src/ (layers mirror include/copterhealth/).
+file(GLOB_RECURSE COPTERHEALTH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+add_library(copterhealth ${COPTERHEALTH_SOURCES}
+  ${CMAKE_CURRENT_BINARY_DIR}/generated/builtin_scenarios.cpp)
+add_library(copterhealth::copterhealth ALIAS copterhealth)
+target_include_directories(copterhealth PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:include>)
+target_link_libraries(copterhealth PUBLIC Eigen3::Eigen PRIVATE yaml-cpp nlohmann_json::nlohmann_json)
+target_compile_options(copterhealth PRIVATE -Wall -Wextra -Wpedantic)
+set_target_properties(copterhealth PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+# The command-line tool: parses, wires, prints; no math here.
+file(GLOB COPTERHEALTH_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/apps/copterhealth/*.cpp)
+add_executable(copterhealth_cli ${COPTERHEALTH_APP_SOURCES})
+set_target_properties(copterhealth_cli PROPERTIES OUTPUT_NAME copterhealth)
+target_link_libraries(copterhealth_cli PRIVATE copterhealth CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_compile_options(copterhealth_cli PRIVATE -Wall -Wextra -Wpedantic)
+target_compile_definitions(copterhealth_cli PRIVATE
+  COPTERHEALTH_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+
+if(COPTERHEALTH_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(COPTERHEALTH_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,17 @@
+// Each subcommand of the CLI lives in its own file and registers itself here.
+// A command's action returns the process exit code; InputError escaping it becomes exit 2.
+#pragma once
+
+#include <functional>
+
+#include <CLI/CLI.hpp>
+
+namespace copterhealth::cli {
+
+using Action = std::function<int()>;
+
+/// Adds a subcommand to `app`; when it is chosen, its action is stored in `action`.
+void add_scenario_command(CLI::App& app, Action& action);
+void add_simulate_command(CLI::App& app, Action& action);
+
+}  // namespace copterhealth::cli

@@ -1,0 +1,4 @@
+find_package(benchmark REQUIRED)
+file(GLOB COPTERHEALTH_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cpp)
+add_executable(copterhealth_bench ${COPTERHEALTH_BENCH_SOURCES})
+target_link_libraries(copterhealth_bench PRIVATE copterhealth benchmark::benchmark benchmark::benchmark_main)

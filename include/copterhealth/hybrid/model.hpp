@@ -1,0 +1,61 @@
+// The contract between a stochastic hybrid system and the filters that estimate it.
+//
+// A model has discrete modes q_1..q_r (paper Definition 1) and, in every mode j,
+//   x(k) = f_j(x(k-1), u(k)) + w_j(k),   w_j ~ N(0, Q_j)          (eq. 7, first line)
+//   y(k) = H_j x(k) + v_j(k),            v_j ~ N(0, R_j)          (eq. 7, second line)
+// The filters (EKF, classic and modified IMM) are templates over this concept and never
+// know which model they run: the multicopter SHS model is one, the linear jump-Markov
+// model read from JSON is another.
+//
+// Mode-specific measurement sets (paper eq. 9-10: mode q_2 "does not consider" the GPS
+// rows) are expressed on the full measurement vector: Observation::suspect marks the rows
+// that mode j distrusts, and the filter's ObservationPolicy (docs/observation-policies.md)
+// decides what that means for the update and for the likelihood. This keeps every
+// measurement the same size in every mode, so fixed-size types suffice and no cycle allocates.
+#pragma once
+
+#include <concepts>
+
+#include "copterhealth/core/types.hpp"
+
+namespace copterhealth::hybrid {
+
+/// The observation of one mode: y = H x + v, v ~ N(0, R).
+template <int N, int M>
+struct Observation {
+  Matrix<M, N> H;
+  Covariance<M> R;
+  /// Rows this mode distrusts (the rows C_j of eq. 9-10 removes). All false for a healthy mode.
+  RowMask<M> suspect;
+  /// Variance V added to a suspect row by the `inflate` and `discard` policies.
+  Vector<M> anomaly_variance;
+  /// Rows whose residual is an angle: wrapped into (-pi, pi] before use.
+  RowMask<M> angular;
+};
+
+/// The concept every hybrid model implements. Sizes may be Eigen::Dynamic (JSON model).
+template <class Model>
+concept HybridModel = requires(const Model& model, const typename Model::State& x,
+                               const typename Model::Input& u, int mode) {
+  typename Model::State;        // Vector<kStateDim>
+  typename Model::Input;        // anything the transition needs (control input)
+  typename Model::Measurement;  // Vector<kMeasurementDim>; NaN entry = no reading this step
+  { Model::kStateDim } -> std::convertible_to<int>;
+  { Model::kMeasurementDim } -> std::convertible_to<int>;
+  { Model::kModeCount } -> std::convertible_to<int>;  // may be Eigen::Dynamic
+  { model.state_dim() } -> std::convertible_to<int>;
+  { model.measurement_dim() } -> std::convertible_to<int>;
+  { model.mode_count() } -> std::convertible_to<int>;
+  // f_j(x, u) and its Jacobian A_j = df_j/dx at (x, u) (Table 2 step 2.1-2.2).
+  { model.transition(mode, x, u) } -> std::convertible_to<typename Model::State>;
+  {
+    model.transition_jacobian(mode, x, u)
+  } -> std::convertible_to<Jacobian<Model::kStateDim, Model::kStateDim>>;
+  // Gamma_w Q_j Gamma_w^T.
+  { model.process_noise(mode) } -> std::convertible_to<Covariance<Model::kStateDim>>;
+  {
+    model.observation(mode)
+  } -> std::convertible_to<Observation<Model::kStateDim, Model::kMeasurementDim>>;
+};
+
+}  // namespace copterhealth::hybrid

@@ -1,0 +1,14 @@
+find_package(GTest REQUIRED)
+# One test binary: every *_test.cpp under tests/ (mirroring the layers of include/).
+file(GLOB_RECURSE COPTERHEALTH_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+add_executable(copterhealth_tests ${COPTERHEALTH_TEST_SOURCES})
+target_link_libraries(copterhealth_tests PRIVATE copterhealth GTest::gtest GTest::gtest_main
+  nlohmann_json::nlohmann_json)
+target_include_directories(copterhealth_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_options(copterhealth_tests PRIVATE -Wall -Wextra)
+target_compile_definitions(copterhealth_tests PRIVATE
+  COPTERHEALTH_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+  COPTERHEALTH_CLI="$<TARGET_FILE:copterhealth_cli>")
+add_dependencies(copterhealth_tests copterhealth_cli)
+include(GoogleTest)
+gtest_discover_tests(copterhealth_tests DISCOVERY_TIMEOUT 60)
