@@ -5,7 +5,7 @@ function(embed_scenarios output)
   foreach(file IN LISTS ARGN)
     get_filename_component(name ${file} NAME_WE)
     file(READ ${file} text)
-    set(entries "${entries}    {\"${name}\", R\"copterhealth_yaml(${text})copterhealth_yaml\"},\n")
+    set(entries "${entries}    {\"${name}\", R\"chyaml(${text})chyaml\"},\n")
     set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${file})
   endforeach()
   file(WRITE ${output}.in

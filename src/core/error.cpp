@@ -8,7 +8,10 @@ std::string compose(const std::string& file, long line, const std::string& field
   std::string text;
   if (!file.empty()) {
     text += file;
-    if (line > 0) text += ":" + std::to_string(line);
+    if (line > 0) {
+      text += ':';
+      text += std::to_string(line);
+    }
     text += ": ";
   }
   if (!field.empty()) text += field + ": ";

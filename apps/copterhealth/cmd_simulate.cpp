@@ -1,0 +1,54 @@
+// `copterhealth simulate`: one closed-loop flight, one CSV row per step.
+#include <iostream>
+
+#include "commands.hpp"
+#include "copterhealth/core/error.hpp"
+#include "copterhealth/io/scenario_file.hpp"
+#include "copterhealth/io/simulation_csv.hpp"
+#include "copterhealth/io/text_file.hpp"
+#include "copterhealth/multicopter/observers.hpp"
+
+namespace copterhealth::cli {
+namespace {
+
+struct SimulateOptions {
+  std::string scenario = "paper";
+  std::optional<std::uint64_t> seed;
+  std::string observer = "ideal";
+  std::string out;
+};
+
+int run_simulate(const SimulateOptions& options) {
+  const multicopter::Scenario scenario = io::load_scenario(options.scenario);
+  auto observer = multicopter::make_observer(options.observer, scenario);
+  if (!observer) throw InputError("", 0, "--observer", "unknown observer '" + options.observer + "'");
+  io::AtomicOutputFile out(options.out);
+  io::write_simulation_header(out.stream());
+  multicopter::simulate(scenario, options.seed.value_or(scenario.seed), *observer,
+                        [&](const multicopter::StepRecord& step, const multicopter::Observer&) {
+                          io::write_simulation_row(out.stream(), step);
+                        });
+  out.commit();
+  return kExitOk;
+}
+
+}  // namespace
+
+void add_simulate_command(CLI::App& app, Action& action) {
+  auto options = std::make_shared<SimulateOptions>();
+  CLI::App* simulate = app.add_subcommand("simulate", "Simulate one closed-loop flight and write it as CSV");
+  simulate->add_option("--scenario", options->scenario, "Built-in scenario name or YAML file")
+      ->capture_default_str();
+  simulate->add_option("--seed", options->seed, "Random seed (default: the scenario's)");
+  simulate->add_option("--observer", options->observer,
+                       "Observer in the loop: " + [] {
+                         std::string names;
+                         for (const auto& n : multicopter::observer_names()) names += (names.empty() ? "" : ", ") + n;
+                         return names;
+                       }())
+      ->capture_default_str();
+  simulate->add_option("--out", options->out, "Output CSV file")->required();
+  simulate->callback([&action, options] { action = [options] { return run_simulate(*options); }; });
+}
+
+}  // namespace copterhealth::cli

@@ -1,0 +1,81 @@
+// A flight to simulate and evaluate: the vehicle, the controller, the noises, the mission,
+// the anomaly schedule, and the settings of the health evaluation. Pure data; reading it from
+// a file is io/scenario_file.hpp's business. Every default below that the paper does not give
+// is ours ([choice], see docs/reproducing-the-paper.md).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "copterhealth/hybrid/options.hpp"
+#include "copterhealth/multicopter/controller.hpp"
+#include "copterhealth/multicopter/parameters.hpp"
+#include "copterhealth/multicopter/sensors.hpp"
+
+namespace copterhealth::multicopter {
+
+/// One timed setpoint of the mission: from time t on, fly to `position` with yaw `psi`.
+struct MissionPoint {
+  double t = 0.0;                      // [s]
+  Vector3 position{0.0, 0.0, -5.0};    // [m], NED
+  double psi = 0.0;                    // [rad]
+};
+
+/// Standard deviations per block of the state [unit of the block].
+struct BlockDeviations {
+  double position = 0.0;  // [m]
+  double velocity = 0.0;  // [m/s]
+  double angle = 0.0;     // [rad]
+  double rate = 0.0;      // [rad/s]
+
+  /// The 12 variances, in state order.
+  Vector<kStateDim> variances() const;
+};
+
+/// Settings of the health degree (eq. 11-15).
+struct HealthSettings {
+  double eps = 0.3;          // tolerance of Definition 2 [m] (paper value)
+  std::string region = "ball";  // "ball" (Definition 2) or "box" ([choice], the text's "polyhedron")
+  double window = 5.0;       // interval health window [s] (paper value)
+};
+
+/// Settings of the SHS model and its estimators ([choice] values, paper-notes.md section 3 and 6).
+struct EstimatorSettings {
+  Matrix<kHealthStatusCount, kHealthStatusCount> transition;  // Pi(0), rows sum to 1
+  Vector<kHealthStatusCount> initial_probabilities;           // mu(0)
+  double recognition_threshold = 0.9;                          // mu_T
+  hybrid::ObservationPolicy policy = hybrid::ObservationPolicy::discard;
+  /// Anomaly variance V of each sensor's suspect rows (inflate and discard policies) [unit^2].
+  std::array<double, 3> anomaly_variance = {2.2, 2.2, 0.3};  // gps, baro, compass
+  /// Table 3 step 1.4 reading used by the modified IMM.
+  hybrid::CovarianceSetting modified_covariance = hybrid::CovarianceSetting::mixed_no_spread;
+
+  EstimatorSettings();
+};
+
+struct Scenario {
+  std::string name;
+  std::string description;
+  double duration = 160.0;  // [s]
+  double T = 0.01;          // sample time [s] (Table 4)
+  std::uint64_t seed = 1;
+  VehicleParameters vehicle;
+  ControllerGains controller;
+  BlockDeviations measurement_std{0.1, 0.05, 0.01, 0.01};  // nominal sqrt(diag R) [choice]
+  BlockDeviations process_std{1e-3, 1e-2, 1e-3, 1e-2};     // sqrt(diag Q) per step [choice]
+  State initial_state = State::Zero();                     // truth at t = 0
+  std::vector<MissionPoint> mission;                       // sorted by t, first at t = 0
+  std::vector<Anomaly> anomalies;                          // sorted, non-overlapping
+  HealthSettings health;
+  EstimatorSettings estimator;
+
+  /// Number of steps: duration / T, rounded.
+  long step_count() const;
+  /// Time of step k [s], computed so that k = 300 at T = 0.01 prints as 3, not 3.0000000000000004.
+  double time_of_step(long k) const;
+  /// The setpoint in force at time t (the last mission point with t_i <= t).
+  const MissionPoint& mission_at(double t) const;
+};
+
+}  // namespace copterhealth::multicopter

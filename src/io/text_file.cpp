@@ -1,0 +1,57 @@
+#include "copterhealth/io/text_file.hpp"
+
+#include <charconv>
+#include <random>
+#include <sstream>
+#include <stdexcept>
+#include <system_error>
+#include <unistd.h>
+
+#include "copterhealth/core/error.hpp"
+
+namespace copterhealth::io {
+
+std::string read_text_file(const std::string& path) {
+  std::error_code error;
+  if (std::filesystem::is_directory(path, error))
+    throw InputError(path, 0, "", "is a directory, not a file");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path, 0, "", "cannot open file for reading");
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw InputError(path, 0, "", "read error");
+  return std::move(text).str();
+}
+
+AtomicOutputFile::AtomicOutputFile(std::filesystem::path path) : path_(std::move(path)) {
+  // Unique per process and object, so parallel writers to one directory do not collide.
+  temporary_ = path_;
+  temporary_ += ".tmp-" + std::to_string(::getpid()) + "-" +
+                std::to_string(reinterpret_cast<std::uintptr_t>(this) & 0xffffff);
+  stream_.open(temporary_, std::ios::binary | std::ios::trunc);
+  if (!stream_) throw InputError(path_.string(), 0, "", "cannot open output file for writing");
+}
+
+AtomicOutputFile::~AtomicOutputFile() {
+  if (!committed_) {
+    stream_.close();
+    std::error_code ignored;
+    std::filesystem::remove(temporary_, ignored);
+  }
+}
+
+void AtomicOutputFile::commit() {
+  stream_.flush();
+  if (!stream_) throw std::runtime_error("write error on " + temporary_.string());
+  stream_.close();
+  std::filesystem::rename(temporary_, path_);
+  committed_ = true;
+}
+
+std::string format_number(double value) {
+  char buffer[32];
+  const auto result = std::to_chars(buffer, buffer + sizeof buffer, value);
+  return std::string(buffer, result.ptr);
+}
+
+}  // namespace copterhealth::io

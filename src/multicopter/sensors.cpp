@@ -1,0 +1,110 @@
+#include "copterhealth/multicopter/sensors.hpp"
+
+#include <cmath>
+
+namespace copterhealth::multicopter {
+namespace {
+
+constexpr std::array<StateIndex, 2> kGpsRows = {kPx, kPy};
+constexpr std::array<StateIndex, 1> kBarometerRows = {kPz};
+constexpr std::array<StateIndex, 1> kCompassRows = {kPsi};
+
+}  // namespace
+
+HealthStatus status_of(Sensor sensor) {
+  switch (sensor) {
+    case Sensor::gps: return HealthStatus::gps;
+    case Sensor::barometer: return HealthStatus::barometer;
+    case Sensor::compass: return HealthStatus::compass;
+  }
+  return HealthStatus::healthy;
+}
+
+std::span<const StateIndex> rows_of(Sensor sensor) {
+  switch (sensor) {
+    case Sensor::gps: return kGpsRows;
+    case Sensor::barometer: return kBarometerRows;
+    case Sensor::compass: return kCompassRows;
+  }
+  return {};
+}
+
+std::string_view to_string(Sensor sensor) {
+  switch (sensor) {
+    case Sensor::gps: return "gps";
+    case Sensor::barometer: return "baro";
+    case Sensor::compass: return "compass";
+  }
+  return "?";
+}
+
+std::string_view to_string(AnomalyKind kind) {
+  switch (kind) {
+    case AnomalyKind::noise: return "noise";
+    case AnomalyKind::drift: return "drift";
+    case AnomalyKind::lost: return "lost";
+  }
+  return "?";
+}
+
+std::optional<Sensor> parse_sensor(std::string_view text) {
+  for (Sensor sensor : kSensors)
+    if (to_string(sensor) == text) return sensor;
+  return std::nullopt;
+}
+
+std::optional<AnomalyKind> parse_anomaly_kind(std::string_view text) {
+  for (AnomalyKind kind : {AnomalyKind::noise, AnomalyKind::drift, AnomalyKind::lost})
+    if (to_string(kind) == text) return kind;
+  return std::nullopt;
+}
+
+std::string anomaly_label(const Anomaly* anomaly) {
+  if (anomaly == nullptr) return "none";
+  return std::string(to_string(anomaly->sensor)) + "_" + std::string(to_string(anomaly->kind));
+}
+
+SensorSuite::SensorSuite(const Vector<kStateDim>& nominal_variance, std::vector<Anomaly> schedule,
+                         double T)
+    : nominal_variance_(nominal_variance), schedule_(std::move(schedule)), T_(T) {}
+
+const Anomaly* SensorSuite::active(long k) const {
+  // Steps, not floating times, decide membership, so 6 s is step 600 exactly at T = 0.01.
+  for (const Anomaly& anomaly : schedule_) {
+    const long first = std::lround(anomaly.start / T_);
+    const long end = std::lround(anomaly.end / T_);
+    if (k >= first && k < end) return &anomaly;
+  }
+  return nullptr;
+}
+
+Measurement SensorSuite::measure(long k, const State& truth, Random& rng) {
+  const Vector<kStateDim> unit_noise = rng.normal(Vector<kStateDim>::Ones().eval());
+  Measurement y = truth + (nominal_variance_.array().sqrt() * unit_noise.array()).matrix();
+  const Anomaly* anomaly = active(k);
+  // Drift's extra noise xi is drawn every step too, for aligned random streams.
+  const std::array<double, 2> xi = {rng.normal(), rng.normal()};
+  if (anomaly != nullptr) {
+    const auto rows = rows_of(anomaly->sensor);
+    const double elapsed = static_cast<double>(k - std::lround(anomaly->start / T_)) * T_;
+    for (std::size_t r = 0; r < rows.size(); ++r) {
+      const StateIndex row = rows[r];
+      switch (anomaly->kind) {
+        case AnomalyKind::noise:
+          y[row] = truth[row] + std::sqrt(anomaly->variance) * unit_noise[row];
+          break;
+        case AnomalyKind::drift:
+          y[row] += anomaly->offset[r] + anomaly->rate[r] * elapsed + std::sqrt(anomaly->variance) * xi[r];
+          break;
+        case AnomalyKind::lost:
+          if (has_last_) y[row] = last_[row];
+          break;
+      }
+    }
+  }
+  last_ = y;
+  has_last_ = true;
+  return y;
+}
+
+}  // namespace copterhealth::multicopter
