@@ -64,16 +64,18 @@ std::string anomaly_label(const Anomaly* anomaly) {
   return std::string(to_string(anomaly->sensor)) + "_" + std::string(to_string(anomaly->kind));
 }
 
-SensorSuite::SensorSuite(const Vector<kStateDim>& nominal_variance, std::vector<Anomaly> schedule,
+SensorSuite::SensorSuite(const Vector<kStateDim>& nominal_variance, std::span<const Anomaly> schedule,
                          double T)
-    : nominal_variance_(nominal_variance), schedule_(std::move(schedule)), T_(T) {}
+    : nominal_variance_(nominal_variance), schedule_(schedule), T_(T) {}
 
 const Anomaly* SensorSuite::active(long k) const {
-  // Steps, not floating times, decide membership, so 6 s is step 600 exactly at T = 0.01.
+  // Step k stands for the sample period ((k-1) T, k T] that ends with its measurement, so an
+  // anomaly over [start, end) covers steps start/T + 1 .. end/T (6-20 s: steps 601..2000).
+  // Whole steps, not floating times, decide membership.
   for (const Anomaly& anomaly : schedule_) {
-    const long first = std::lround(anomaly.start / T_);
-    const long end = std::lround(anomaly.end / T_);
-    if (k >= first && k < end) return &anomaly;
+    const long before = std::lround(anomaly.start / T_);
+    const long last = std::lround(anomaly.end / T_);
+    if (k > before && k <= last) return &anomaly;
   }
   return nullptr;
 }

@@ -39,7 +39,7 @@ enum class AnomalyKind {
 struct Anomaly {
   Sensor sensor = Sensor::gps;
   AnomalyKind kind = AnomalyKind::noise;
-  double start = 0.0;  // onset [s]; active for start <= t < end
+  double start = 0.0;  // onset [s]; active in the sample periods that overlap [start, end)
   double end = 0.0;    // [s]
   double variance = 0.0;              // noise: the new variance; drift: variance of xi [unit^2]
   std::array<double, 2> offset{};     // drift: constant offset per sensor row [m or rad]
@@ -56,11 +56,11 @@ std::string anomaly_label(const Anomaly* anomaly);
 /// Generates y(k) from the truth, with the nominal noise and the scheduled anomalies.
 class SensorSuite {
  public:
-  /// `nominal_variance`: diagonal of R [unit^2]; `schedule` must not overlap (Assumption 2);
-  /// `T`: step [s].
-  SensorSuite(const Vector<kStateDim>& nominal_variance, std::vector<Anomaly> schedule, double T);
+  /// `nominal_variance`: diagonal of R [unit^2]; `schedule` must not overlap (Assumption 2) and
+  /// must outlive the suite (active() points into it); `T`: step [s].
+  SensorSuite(const Vector<kStateDim>& nominal_variance, std::span<const Anomaly> schedule, double T);
 
-  /// The anomaly active at step k (time k T), or nullptr.
+  /// The anomaly active at step k, or nullptr. Step k is the sample period ((k-1) T, k T].
   const Anomaly* active(long k) const;
 
   /// y(k) for the truth x(k). Always draws the same amount of random numbers, whatever the
@@ -69,7 +69,7 @@ class SensorSuite {
 
  private:
   Vector<kStateDim> nominal_variance_;
-  std::vector<Anomaly> schedule_;
+  std::span<const Anomaly> schedule_;
   double T_;
   Measurement last_{Measurement::Zero()};
   bool has_last_ = false;
