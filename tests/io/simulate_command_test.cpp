@@ -1,0 +1,84 @@
+// `copterhealth simulate` end to end: the CSV contract, determinism, atomic output.
+#include <gtest/gtest.h>
+
+#include <sstream>
+
+#include "copterhealth/io/simulation_csv.hpp"
+#include "copterhealth/io/text_file.hpp"
+#include "support/cli.hpp"
+
+namespace copterhealth {
+namespace {
+
+std::vector<std::string> lines_of(const std::string& text) {
+  std::vector<std::string> lines;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  return lines;
+}
+
+std::vector<std::string> split(const std::string& line) {
+  std::vector<std::string> cells;
+  std::istringstream in(line);
+  for (std::string cell; std::getline(in, cell, ',');) cells.push_back(cell);
+  return cells;
+}
+
+TEST(SimulateCommand, PaperScenarioWritesSixteenThousandRowsWithTheContractColumns) {
+  testing::TemporaryDirectory dir;
+  const auto result = testing::run_cli("simulate --scenario paper --seed 7 --out '" + dir.file("sim.csv") + "'");
+  ASSERT_EQ(result.exit_code, 0) << result.output;
+  const auto lines = lines_of(testing::read_file(dir.file("sim.csv")));
+  ASSERT_EQ(lines.size(), 16001u);
+  EXPECT_EQ(lines[0],
+            "k,t,mode_true,anomaly,px,py,pz,vx,vy,vz,phi,theta,psi,wphi,wtheta,wpsi,uz,uphi,utheta,upsi,"
+            "y_px,y_py,y_pz,y_vx,y_vy,y_vz,y_phi,y_theta,y_psi,y_wphi,y_wtheta,y_wpsi,pM_x,pM_y,pM_z,psi_d");
+  const auto row600 = split(lines[600]), row601 = split(lines[601]);
+  EXPECT_EQ(row600[0], "600");
+  EXPECT_EQ(row600[1], "6");
+  EXPECT_EQ(row600[3], "none");
+  EXPECT_EQ(row601[1], "6.01");
+  EXPECT_EQ(row601[2], "2");
+  EXPECT_EQ(row601[3], "gps_noise");
+  EXPECT_EQ(split(lines[16000])[3], "gps_lost");
+  for (const auto& line : lines) ASSERT_EQ(split(line).size(), 36u) << line;
+}
+
+TEST(SimulateCommand, NumbersRoundTripExactly) {
+  testing::TemporaryDirectory dir;
+  ASSERT_EQ(testing::run_cli("simulate --seed 3 --out '" + dir.file("sim.csv") + "'").exit_code, 0);
+  const auto lines = lines_of(testing::read_file(dir.file("sim.csv")));
+  for (const std::string& cell : split(lines[1234])) {
+    if (cell.empty() || std::isalpha(static_cast<unsigned char>(cell[0]))) continue;
+    const double value = std::stod(cell);
+    EXPECT_EQ(io::format_number(value), cell);  // the shortest text that reads back as the value
+    EXPECT_EQ(std::stod(io::format_number(value)), value);
+  }
+}
+
+TEST(SimulateCommand, SameSeedGivesIdenticalFilesAndAnotherSeedDoesNot) {
+  testing::TemporaryDirectory dir;
+  for (const char* name : {"a.csv", "b.csv"})
+    ASSERT_EQ(testing::run_cli("simulate --seed 11 --observer measured --out '" + dir.file(name) + "'").exit_code, 0);
+  ASSERT_EQ(testing::run_cli("simulate --seed 12 --observer measured --out '" + dir.file("c.csv") + "'").exit_code, 0);
+  const auto a = testing::read_file(dir.file("a.csv"));
+  EXPECT_EQ(a, testing::read_file(dir.file("b.csv")));
+  EXPECT_NE(a, testing::read_file(dir.file("c.csv")));
+}
+
+TEST(SimulateCommand, RefusalsLeaveNoOutputFile) {
+  testing::TemporaryDirectory dir;
+  const auto unknown_observer = testing::run_cli("simulate --observer oracle --out '" + dir.file("x.csv") + "'");
+  EXPECT_EQ(unknown_observer.exit_code, 2);
+  EXPECT_NE(unknown_observer.output.find("--observer"), std::string::npos);
+  const auto missing_scenario = testing::run_cli("simulate --scenario nowhere.yaml --out '" + dir.file("x.csv") + "'");
+  EXPECT_EQ(missing_scenario.exit_code, 2);
+  EXPECT_NE(missing_scenario.output.find("nowhere.yaml"), std::string::npos);
+  EXPECT_EQ(testing::run_cli("simulate").exit_code, 2);  // --out is required
+  EXPECT_TRUE(std::filesystem::is_empty(dir.path()));     // not even a temporary file
+  const auto unwritable = testing::run_cli("simulate --out '" + dir.file("no/such/dir/x.csv") + "'");
+  EXPECT_EQ(unwritable.exit_code, 2);
+}
+
+}  // namespace
+}  // namespace copterhealth
