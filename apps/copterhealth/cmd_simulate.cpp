@@ -23,10 +23,14 @@ int run_simulate(const SimulateOptions& options) {
   auto observer = multicopter::make_observer(options.observer, scenario);
   if (!observer) throw InputError("", 0, "--observer", "unknown observer '" + options.observer + "'");
   io::AtomicOutputFile out(options.out);
-  io::write_simulation_header(out.stream());
+  // The reference observers' estimates are the truth or the raw readings: nothing to add.
+  const bool with_estimate = options.observer != "ideal" && options.observer != "measured";
+  io::write_simulation_header(out.stream(), with_estimate);
+  multicopter::EstimateSnapshot estimate;
   multicopter::simulate(scenario, options.seed.value_or(scenario.seed), *observer,
-                        [&](const multicopter::StepRecord& step, const multicopter::Observer&) {
-                          io::write_simulation_row(out.stream(), step);
+                        [&](const multicopter::StepRecord& step, const multicopter::Observer& observer) {
+                          if (with_estimate) observer.snapshot(estimate);
+                          io::write_simulation_row(out.stream(), step, with_estimate ? &estimate : nullptr);
                         });
   out.commit();
   return kExitOk;

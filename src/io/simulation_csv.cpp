@@ -15,20 +15,50 @@ std::vector<std::string> simulation_columns() {
   return columns;
 }
 
-void write_simulation_header(std::ostream& out) {
-  const auto columns = simulation_columns();
+std::vector<std::string> estimate_columns() {
+  std::vector<std::string> columns;
+  for (auto name : kStateNames) columns.push_back("est_" + std::string(name));
+  for (const char* name : {"P_px_px", "P_px_py", "P_px_pz", "P_py_py", "P_py_pz", "P_pz_pz"})
+    columns.emplace_back(name);
+  for (int j = 1; j <= kHealthStatusCount; ++j) columns.push_back("mu_" + std::to_string(j));
+  columns.emplace_back("mode_id");
+  return columns;
+}
+
+void write_estimate_cells(std::ostream& out, const EstimateSnapshot& estimate) {
+  for (int i = 0; i < kStateDim; ++i) out << ',' << format_number(estimate.mean[i]);
+  for (int r = 0; r < 3; ++r)
+    for (int c = r; c < 3; ++c) out << ',' << format_number(estimate.covariance(kPositionBlock + r, kPositionBlock + c));
+  for (int j = 0; j < kHealthStatusCount; ++j) {
+    out << ',';
+    if (estimate.has_status_probabilities) out << format_number(estimate.status_probabilities[j]);
+  }
+  out << ',';
+  if (estimate.has_status_probabilities) out << estimate.recognised_status;
+}
+
+void write_header(std::ostream& out, const std::vector<std::string>& columns) {
   for (std::size_t i = 0; i < columns.size(); ++i) out << (i ? "," : "") << columns[i];
   out << '\n';
 }
 
-void write_simulation_row(std::ostream& out, const StepRecord& step) {
+void write_simulation_header(std::ostream& out, bool with_estimate) {
+  auto columns = simulation_columns();
+  if (with_estimate)
+    for (auto& column : estimate_columns()) columns.push_back(column);
+  write_header(out, columns);
+}
+
+void write_simulation_row(std::ostream& out, const StepRecord& step, const EstimateSnapshot* estimate) {
   out << step.k << ',' << format_number(step.t) << ',' << static_cast<int>(step.mode_true) << ','
       << anomaly_label(step.anomaly);
   for (int i = 0; i < kStateDim; ++i) out << ',' << format_number(step.truth[i]);
   for (int i = 0; i < kInputDim; ++i) out << ',' << format_number(step.u[i]);
   for (int i = 0; i < kStateDim; ++i) out << ',' << format_number(step.y[i]);
   for (int i = 0; i < 3; ++i) out << ',' << format_number(step.mission->position[i]);
-  out << ',' << format_number(step.mission->psi) << '\n';
+  out << ',' << format_number(step.mission->psi);
+  if (estimate != nullptr) write_estimate_cells(out, *estimate);
+  out << '\n';
 }
 
 }  // namespace copterhealth::io

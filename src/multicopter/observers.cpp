@@ -1,12 +1,19 @@
 #include "copterhealth/multicopter/observers.hpp"
 
+#include "copterhealth/multicopter/estimator_observers.hpp"
+
 namespace copterhealth::multicopter {
 
-std::vector<std::string> observer_names() { return {"ideal", "measured"}; }
+std::vector<std::string> observer_names() {
+  return {"ideal", "measured", "ekf", "classic-imm", "modified-imm"};
+}
 
 std::unique_ptr<Observer> make_observer(const std::string& name, const Scenario& scenario) {
   if (name == "ideal") return std::make_unique<IdealObserver>();
   if (name == "measured") return std::make_unique<MeasuredObserver>(scenario.measurement_std.variances());
+  if (name == "ekf") return std::make_unique<EkfObserver>(scenario);
+  if (name == "classic-imm") return std::make_unique<ImmObserver>(scenario, classic_imm_options(scenario), name);
+  if (name == "modified-imm") return std::make_unique<ImmObserver>(scenario, modified_imm_options(scenario), name);
   return nullptr;
 }
 
