@@ -1,0 +1,66 @@
+#include "copterhealth/io/metrics_json.hpp"
+
+#include "copterhealth/io/text_file.hpp"
+
+namespace copterhealth::io {
+
+using nlohmann::json;
+
+namespace {
+template <class T>
+json optional_json(const std::optional<T>& value) {
+  return value ? json(*value) : json(nullptr);
+}
+}  // namespace
+
+json to_json(const evaluation::FlightMetrics& m) {
+  json j;
+  j["steps"] = m.steps;
+  j["position_rmse"] = m.position_rmse;
+  j["position_rmse_per_interval"] = m.position_rmse_per_interval;
+  j["identification_accuracy"] = optional_json(m.identification_accuracy);
+  json per_interval = json::array();
+  for (const auto& value : m.identification_accuracy_per_interval) per_interval.push_back(optional_json(value));
+  j["identification_accuracy_per_interval"] = per_interval;
+  if (m.has_modes) {
+    json columns = {"none"};
+    json rows = json::array();
+    for (std::size_t s = 1; s <= m.confusion.size(); ++s) {
+      columns.push_back("q" + std::to_string(s));
+      rows.push_back("q" + std::to_string(s));
+    }
+    j["confusion_matrix"] = {{"rows", rows}, {"columns", columns}, {"counts", m.confusion}};
+  } else {
+    j["confusion_matrix"] = nullptr;
+  }
+  json delays = json::array();
+  for (const auto& d : m.detection_delays)
+    delays.push_back({{"onset", d.onset}, {"status", d.status}, {"label", d.label}, {"delay", optional_json(d.delay)}});
+  j["detection_delay"] = delays;
+  j["false_alarm_rate"] = optional_json(m.false_alarm_rate);
+  j["no_mode_share"] = optional_json(m.no_mode_share);
+  j["brier"] = m.brier;
+  j["brier_threshold"] = m.brier_threshold;
+  json bins = json::array();
+  for (const auto& b : m.reliability)
+    bins.push_back({{"bin_low", b.low}, {"bin_high", b.high}, {"count", b.count},
+                    {"mean_H", optional_json(b.mean_H)}, {"observed", optional_json(b.observed)}});
+  j["reliability"] = bins;
+  j["mean_H_per_interval"] = m.mean_H_per_interval;
+  return j;
+}
+
+json to_json(const std::vector<evaluation::Interval>& intervals) {
+  json list = json::array();
+  for (const auto& i : intervals)
+    list.push_back({{"start", i.start}, {"end", i.end}, {"status", i.status}, {"label", i.label}});
+  return list;
+}
+
+void write_json_file(const std::string& path, const json& document) {
+  AtomicOutputFile out(path);
+  out.stream() << document.dump(2) << '\n';
+  out.commit();
+}
+
+}  // namespace copterhealth::io
