@@ -295,7 +295,82 @@ std::string_view builtin_scenario_text(std::string_view name) {
   throw InputError("no built-in scenario named '" + std::string(name) + "' (see `copterhealth scenario list`)");
 }
 
-Scenario parse_scenario(std::string_view text, const std::string& source) {
+ScenarioOverride parse_override(const std::string& text, const std::string& option) {
+  const auto equals = text.find('=');
+  if (equals == std::string::npos || equals == 0)
+    throw InputError("", 0, option, "expected KEY=VALUE, got '" + text + "'");
+  return {text.substr(0, equals), text.substr(equals + 1)};
+}
+
+namespace {
+
+/// One step of an override's key path: a map key, and a list index after it ("anomalies[3]").
+struct PathStep {
+  std::string key;
+  std::optional<std::size_t> index;
+};
+
+std::vector<PathStep> key_path(const std::string& path) {
+  std::vector<PathStep> steps;
+  std::size_t begin = 0;
+  while (true) {
+    const std::size_t dot = path.find('.', begin);
+    std::string segment = path.substr(begin, dot == std::string::npos ? std::string::npos : dot - begin);
+    PathStep step;
+    const std::size_t bracket = segment.find('[');
+    step.key = segment.substr(0, bracket);
+    if (bracket != std::string::npos) {
+      const std::string digits = segment.substr(bracket + 1, segment.size() - bracket - 2);
+      if (segment.back() != ']' || digits.empty() || digits.find_first_not_of("0123456789") != std::string::npos)
+        throw InputError("", 0, path, "malformed key path");
+      step.index = std::stoul(digits);
+    }
+    if (step.key.empty()) throw InputError("", 0, path, "malformed key path");
+    steps.push_back(step);
+    if (dot == std::string::npos) return steps;
+    begin = dot + 1;
+  }
+}
+
+/// Sets the node at the override's key path to its value, creating maps on the way.
+void apply_override(YAML::Node root, const ScenarioOverride& override_) {
+  YAML::Node value;
+  try {
+    value = YAML::Load(override_.value);
+  } catch (const YAML::ParserException& e) {
+    throw InputError("", 0, override_.key, "override value is not YAML: " + e.msg);
+  }
+  const std::vector<PathStep> path = key_path(override_.key);
+  YAML::Node node = root;
+  for (std::size_t i = 0; i < path.size(); ++i) {
+    const bool last = i + 1 == path.size();
+    const PathStep& step = path[i];
+    if (!node.IsMap()) throw InputError("", 0, override_.key, "'" + step.key + "' is not inside a mapping");
+    if (!step.index) {
+      if (last) {
+        node[step.key] = value;
+        return;
+      }
+      if (!node[step.key]) node[step.key] = YAML::Node(YAML::NodeType::Map);
+      node.reset(node[step.key]);
+      continue;
+    }
+    YAML::Node list = node[step.key];
+    if (!list.IsSequence() || *step.index >= list.size())
+      throw InputError("", 0, override_.key, "no element " + std::to_string(*step.index) + " in '" + step.key + "'");
+    if (last) {
+      list[*step.index] = value;
+      return;
+    }
+    node.reset(list[*step.index]);
+  }
+}
+
+}  // namespace
+
+Scenario parse_scenario(std::string_view text, const std::string& source) { return parse_scenario(text, source, {}); }
+
+Scenario parse_scenario(std::string_view text, const std::string& source, const std::vector<ScenarioOverride>& overrides) {
   YAML::Node root;
   try {
     root = YAML::Load(std::string(text));
@@ -303,6 +378,8 @@ Scenario parse_scenario(std::string_view text, const std::string& source) {
     throw InputError(source, e.mark.line + 1, "", "YAML syntax error: " + e.msg);
   }
   if (!root || root.IsNull()) throw InputError(source, 0, "", "empty scenario file");
+  if (!overrides.empty() && !root.IsMap()) throw InputError(source, 1, "", "expected a mapping");
+  for (const auto& override_ : overrides) apply_override(root, override_);
   MapReader map(root, "", source);
   Scenario scenario;
   scenario.name = map.text("name", std::filesystem::path(source).stem().string());
@@ -334,10 +411,10 @@ Scenario parse_scenario(std::string_view text, const std::string& source) {
   return scenario;
 }
 
-Scenario load_scenario(const std::string& name_or_path) {
+Scenario load_scenario(const std::string& name_or_path, const std::vector<ScenarioOverride>& overrides) {
   for (const auto& [name, text] : detail::builtin_scenario_sources())
-    if (name == name_or_path) return parse_scenario(text, std::string(name) + " (built-in)");
-  return parse_scenario(read_text_file(name_or_path), name_or_path);
+    if (name == name_or_path) return parse_scenario(text, std::string(name) + " (built-in)", overrides);
+  return parse_scenario(read_text_file(name_or_path), name_or_path, overrides);
 }
 
 std::string scenario_text(const std::string& name_or_path) {

@@ -159,3 +159,33 @@ TEST(ScenarioCommand, BadScenarioFileExitsTwoNamingFileLineAndKey) {
 
 }  // namespace
 }  // namespace copterhealth::io
+
+namespace copterhealth::io {
+namespace {
+
+TEST(ScenarioOverrides, SetNestedKeysAndListElements) {
+  const auto scenario = load_scenario(
+      "paper", {parse_override("estimator.policy=drop"), parse_override("anomalies[3].offset=[0.5, 0.25]"),
+                parse_override("health.eps=0.5"), parse_override("seed=99")});
+  EXPECT_EQ(scenario.estimator.policy, hybrid::ObservationPolicy::drop);
+  EXPECT_EQ(scenario.anomalies[3].offset[0], 0.5);
+  EXPECT_EQ(scenario.anomalies[3].offset[1], 0.25);
+  EXPECT_EQ(scenario.health.eps, 0.5);
+  EXPECT_EQ(scenario.seed, 99u);
+}
+
+TEST(ScenarioOverrides, AreValidatedLikeTheFile) {
+  EXPECT_THROW(load_scenario("paper", {parse_override("estimator.polcy=drop")}), InputError);
+  EXPECT_THROW(load_scenario("paper", {parse_override("health.eps=-1")}), InputError);
+  EXPECT_THROW(load_scenario("paper", {parse_override("anomalies[12].variance=1")}), InputError);
+  EXPECT_THROW(load_scenario("paper", {parse_override("anomalies[x].variance=1")}), InputError);
+  EXPECT_THROW(parse_override("no-equals-sign"), InputError);
+  try {
+    load_scenario("paper", {parse_override("estimator.polcy=drop")});
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.field(), "estimator.polcy");
+  }
+}
+
+}  // namespace
+}  // namespace copterhealth::io

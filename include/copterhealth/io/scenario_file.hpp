@@ -19,8 +19,24 @@ std::string_view builtin_scenario_text(std::string_view name);
 /// Parse and validate scenario YAML; `source` names the file in messages.
 multicopter::Scenario parse_scenario(std::string_view text, const std::string& source);
 
-/// A built-in scenario by name, or else a scenario file by path.
-multicopter::Scenario load_scenario(const std::string& name_or_path);
+/// One `--set KEY=VALUE` override: KEY is a dotted path with optional list indices
+/// ("estimator.policy", "anomalies[3].offset"), VALUE is YAML ("drop", "[0.5, 0.5]").
+struct ScenarioOverride {
+  std::string key;
+  std::string value;
+};
+
+/// Parses "KEY=VALUE"; InputError naming `option` when there is no '='.
+ScenarioOverride parse_override(const std::string& text, const std::string& option = "--set");
+
+/// Parse and validate scenario YAML after applying `overrides`; `source` names the file in
+/// messages. An override of a key the format does not know is refused like a key in the file.
+multicopter::Scenario parse_scenario(std::string_view text, const std::string& source,
+                                     const std::vector<ScenarioOverride>& overrides);
+
+/// A built-in scenario by name, or else a scenario file by path, with overrides applied.
+multicopter::Scenario load_scenario(const std::string& name_or_path,
+                                    const std::vector<ScenarioOverride>& overrides = {});
 
 /// The YAML text behind load_scenario(name_or_path) (for reports).
 std::string scenario_text(const std::string& name_or_path);
