@@ -15,6 +15,8 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(CLI11 REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+find_package(Boost 1.74 REQUIRED)  # header-only: Boost.Math for confidence intervals
+find_package(Threads REQUIRED)
 
 # Built-in scenarios live as YAML files in scenarios/ and are embedded in the library.
 include(cmake/EmbedScenarios.cmake)
@@ -31,7 +33,8 @@ add_library(copterhealth::copterhealth ALIAS copterhealth)
 target_include_directories(copterhealth PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:include>)
-target_link_libraries(copterhealth PUBLIC Eigen3::Eigen PRIVATE yaml-cpp nlohmann_json::nlohmann_json)
+target_link_libraries(copterhealth PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads
+  PRIVATE yaml-cpp Boost::headers)
 target_compile_options(copterhealth PRIVATE -Wall -Wextra -Wpedantic)
 set_target_properties(copterhealth PROPERTIES POSITION_INDEPENDENT_CODE ON)
 

@@ -1,0 +1,127 @@
+// `copterhealth run`: the main job. The case study of the paper, flown once per estimator in
+// its own closed loop with the same random numbers, evaluated against the truth, written as
+// CSV, JSON, figures and one HTML report.
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+
+#include "commands.hpp"
+#include "copterhealth/core/error.hpp"
+#include "copterhealth/evaluation/case_study.hpp"
+#include "copterhealth/io/flight_csv.hpp"
+#include "copterhealth/io/metrics_json.hpp"
+#include "copterhealth/io/scenario_file.hpp"
+#include "copterhealth/io/text_file.hpp"
+#include "report_script.hpp"
+
+namespace copterhealth::cli {
+namespace {
+
+struct RunOptions {
+  std::string out = "copterhealth-out";
+  std::string scenario = "paper";
+  std::optional<std::uint64_t> seed;
+  bool figures = true;
+};
+
+std::string cell(const std::optional<double>& value, double scale = 1.0, int precision = 3) {
+  if (!value) return "-";
+  char text[32];
+  std::snprintf(text, sizeof text, "%.*f", precision, *value * scale);
+  return text;
+}
+
+void write_interval_health(const std::string& path, const std::vector<evaluation::IntervalHealthWindow>& windows) {
+  io::AtomicOutputFile out(path);
+  out.stream() << "t_start,t_end,H_interval\n";
+  for (const auto& w : windows)
+    out.stream() << io::format_number(w.t_start) << ',' << io::format_number(w.t_end) << ','
+                 << io::format_number(w.H_interval) << '\n';
+  out.commit();
+}
+
+void print_summary(const std::vector<evaluation::EstimatorFlight>& flights) {
+  std::printf("\n%-14s %9s %9s %9s %9s %9s %9s %9s %10s\n", "estimator", "RMSE [m]", "accuracy", "false al.",
+              "no mode", "Brier H", "Brier 0/1", "mean H", "us/cycle");
+  for (const auto& flight : flights) {
+    const auto& m = *flight.metrics;
+    double mean_H = 0.0;
+    for (double h : m.mean_H_per_interval) mean_H += h;
+    std::printf("%-14s %9.3f %9s %9s %9s %9.4f %9.4f %9s %10.1f\n", flight.estimator.c_str(), m.position_rmse,
+                cell(m.identification_accuracy).c_str(), cell(m.false_alarm_rate).c_str(),
+                cell(m.no_mode_share).c_str(), m.brier, m.brier_threshold,
+                cell(mean_H / static_cast<double>(m.mean_H_per_interval.size())).c_str(),
+                flight.seconds_per_cycle * 1e6);
+  }
+}
+
+int run(const RunOptions& options) {
+  const multicopter::Scenario scenario = io::load_scenario(options.scenario);
+  const std::uint64_t seed = options.seed.value_or(scenario.seed);
+  const std::filesystem::path out(options.out);
+  std::error_code error;
+  std::filesystem::create_directories(out, error);
+  if (error) throw InputError(out.string(), 0, "--out", "cannot create the output directory: " + error.message());
+  std::fprintf(stderr, "copterhealth run: scenario %s, seed %llu, %ld steps, output in %s\n", scenario.name.c_str(),
+               static_cast<unsigned long long>(seed), scenario.step_count(), out.string().c_str());
+
+  nlohmann::json metrics = {{"scenario", scenario.name}, {"seed", seed}, {"eps", scenario.health.eps},
+                            {"region", scenario.health.region}, {"window", scenario.health.window},
+                            {"steps", scenario.step_count()}, {"T", scenario.T},
+                            {"status_names", {"healthy", "gps", "baro", "compass"}}};
+  metrics["intervals"] = io::to_json(evaluation::status_intervals(scenario));
+  std::vector<evaluation::EstimatorFlight> flights;
+  const auto& estimators = evaluation::case_study_estimators();
+  for (std::size_t e = 0; e < estimators.size(); ++e) {
+    const std::string name = evaluation::output_name(estimators[e]);
+    const auto started = std::chrono::steady_clock::now();
+    std::fprintf(stderr, "[%zu/%zu] %-13s flying and evaluating ...", e + 1, estimators.size(), estimators[e].c_str());
+    std::filesystem::create_directories(out / name);
+    io::AtomicOutputFile flight_csv(out / name / "flight.csv");
+    io::write_flight_header(flight_csv.stream());
+    auto flight = evaluation::fly_and_evaluate(
+        scenario, seed, estimators[e],
+        [&](const multicopter::StepRecord& step, const multicopter::EstimateSnapshot& estimate,
+            const evaluation::HealthOfStep& health) {
+          io::write_flight_row(flight_csv.stream(), step, estimate, health, /*with_truth=*/true);
+        });
+    flight_csv.commit();
+    write_interval_health((out / name / "interval_health.csv").string(), flight.interval_health);
+    nlohmann::json entry = io::to_json(*flight.metrics);
+    entry["time_per_cycle_us"] = flight.seconds_per_cycle * 1e6;
+    metrics["estimators"][name] = entry;
+    std::fprintf(stderr, " done in %.2f s\n",
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());
+    flights.push_back(std::move(flight));
+  }
+  {
+    io::AtomicOutputFile yaml(out / "scenario.yaml");
+    yaml.stream() << io::scenario_text(options.scenario);
+    yaml.commit();
+  }
+  io::write_json_file((out / "metrics.json").string(), metrics);
+  print_summary(flights);
+  if (options.figures) {
+    std::fprintf(stderr, "copterhealth run: drawing figures and report.html ...\n");
+    if (make_figures_and_report(out.string()))
+      std::printf("\nreport: %s\n", (out / "report.html").string().c_str());
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
+void add_run_command(CLI::App& app, Action& action) {
+  auto options = std::make_shared<RunOptions>();
+  CLI::App* run_command = app.add_subcommand(
+      "run", "The main job: the paper's case study with every estimator, metrics, figures and report.html");
+  run_command->add_option("--out", options->out, "Output directory")->capture_default_str();
+  run_command->add_option("--scenario", options->scenario, "Built-in scenario name or YAML file")
+      ->capture_default_str();
+  run_command->add_option("--seed", options->seed, "Random seed (default: the scenario's)");
+  run_command->add_flag("!--no-figures", options->figures, "Write CSV and JSON only");
+  run_command->callback([&action, options] { action = [options] { return run(*options); }; });
+}
+
+}  // namespace copterhealth::cli

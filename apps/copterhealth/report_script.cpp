@@ -1,0 +1,67 @@
+#include "report_script.hpp"
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <vector>
+
+namespace copterhealth::cli {
+namespace {
+
+std::string quoted(const std::string& text) {
+  std::string result = "'";
+  for (char c : text) result += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return result + "'";
+}
+
+/// The report script: $COPTERHEALTH_REPORT_SCRIPT, else the copy in the source tree this
+/// binary was built from, else the installed one beside the binary (../share/copterhealth).
+std::optional<std::string> report_script() {
+  std::vector<std::filesystem::path> candidates;
+  if (const char* env = std::getenv("COPTERHEALTH_REPORT_SCRIPT")) candidates.emplace_back(env);
+  candidates.emplace_back(std::filesystem::path(COPTERHEALTH_SOURCE_DIR) / "python/report/make_report.py");
+  std::error_code error;
+  const auto self = std::filesystem::read_symlink("/proc/self/exe", error);
+  if (!error) candidates.push_back(self.parent_path().parent_path() / "share/copterhealth/make_report.py");
+  for (const auto& candidate : candidates)
+    if (std::filesystem::is_regular_file(candidate, error)) return candidate.string();
+  return std::nullopt;
+}
+
+/// A Python 3 that can import matplotlib: $COPTERHEALTH_PYTHON, python3 on PATH, or Debian's.
+std::optional<std::string> python_with_matplotlib() {
+  std::vector<std::string> candidates;
+  if (const char* env = std::getenv("COPTERHEALTH_PYTHON")) candidates.emplace_back(env);
+  candidates.emplace_back("python3");
+  candidates.emplace_back("/usr/bin/python3");
+  for (const auto& python : candidates) {
+    const std::string probe = quoted(python) + " -c 'import matplotlib, numpy' >/dev/null 2>&1";
+    if (std::system(probe.c_str()) == 0) return python;
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
+bool make_figures_and_report(const std::string& out_dir) {
+  const auto script = report_script();
+  const auto python = python_with_matplotlib();
+  if (!script || !python) {
+    std::fprintf(stderr,
+                 "copterhealth: figures and report.html skipped: %s. The CSV and JSON outputs are complete.\n"
+                 "  To get them: apt-get install python3-matplotlib python3-numpy, then\n"
+                 "  python3 python/report/make_report.py %s\n",
+                 !script ? "the report script python/report/make_report.py was not found"
+                         : "no Python 3 with matplotlib and NumPy (set COPTERHEALTH_PYTHON to choose one)",
+                 out_dir.c_str());
+    return false;
+  }
+  const std::string command = quoted(*python) + " " + quoted(*script) + " " + quoted(out_dir);
+  if (std::system(command.c_str()) != 0) {
+    std::fprintf(stderr, "copterhealth: the report script failed: %s\n", command.c_str());
+    return false;
+  }
+  return true;
+}
+
+}  // namespace copterhealth::cli

@@ -1,0 +1,87 @@
+// Monte Carlo campaigns: many seeded flights per sweep point, per estimator, with the
+// metrics of each flight and their mean, spread and 95% confidence interval.
+// Run i of a campaign with seed S always uses seed derive_seed(S, i), so the results do not
+// depend on how the runs are spread over threads (or MPI ranks).
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "copterhealth/evaluation/metrics.hpp"
+#include "copterhealth/io/scenario_file.hpp"
+
+namespace copterhealth::evaluation {
+
+/// One swept key and its values ("--sweep health.eps=0.2,0.3,0.5").
+struct Sweep {
+  std::string key;
+  std::vector<std::string> values;
+};
+
+/// Parses "KEY=V1,V2,..." (values split at commas outside brackets, so "[1, 2],[3, 4]" works).
+Sweep parse_sweep(const std::string& text);
+
+struct CampaignSpec {
+  std::string scenario = "paper";
+  std::vector<io::ScenarioOverride> overrides;  // applied to every point
+  std::vector<Sweep> sweeps;                    // the points are their Cartesian product
+  std::vector<std::string> estimators;          // observer names
+  long runs = 100;                              // flights per point and estimator
+  std::uint64_t seed = 1;
+};
+
+/// A sweep point: the overrides that define it.
+struct SweepPoint {
+  std::vector<io::ScenarioOverride> assignments;
+  std::string label() const;  // "health.eps=0.3 estimator.policy=drop", or "base"
+};
+
+std::vector<SweepPoint> sweep_points(const CampaignSpec& spec);
+
+/// The scalar metrics of one flight (the columns of runs.csv).
+struct RunMetrics {
+  double position_rmse = 0.0;
+  double identification_accuracy = 0.0;  // NaN for an estimator without modes
+  double false_alarm_rate = 0.0;         // NaN likewise
+  double no_mode_share = 0.0;            // NaN likewise
+  double detection_delay = 0.0;          // mean over the onsets detected [s]; NaN if none
+  double detected_share = 0.0;           // onsets detected / onsets; NaN without modes
+  double brier = 0.0;
+  double brier_threshold = 0.0;
+  double mean_H = 0.0;
+  double time_per_cycle_us = 0.0;        // wall clock; the only entry that varies between runs
+};
+
+/// Names of RunMetrics' fields, in order, and access by index.
+const std::vector<std::string>& run_metric_names();
+double run_metric(const RunMetrics& metrics, std::size_t index);
+RunMetrics run_metrics(const FlightMetrics& metrics, double seconds_per_cycle);
+
+struct RunResult {
+  std::size_t point = 0;
+  long run = 0;
+  std::uint64_t seed = 0;
+  std::string estimator;
+  RunMetrics metrics;
+};
+
+/// Mean, standard deviation and the 95% confidence interval of the mean (Student t) of the
+/// finite values of one metric.
+struct Aggregate {
+  long count = 0;
+  double mean = 0.0, std = 0.0, ci_low = 0.0, ci_high = 0.0;
+};
+Aggregate aggregate(const std::vector<double>& values);
+
+/// The flights of `spec` with indices in [first, end) of the full ordered list (point-major,
+/// then run, then estimator), on `threads` threads. `progress(done)` is called from one thread
+/// at a time as flights finish. Results come back in index order.
+std::vector<RunResult> run_campaign(const CampaignSpec& spec, std::size_t first, std::size_t end, int threads,
+                                    const std::function<void(std::size_t done)>& progress = {});
+
+/// Number of flights of the campaign: points x runs x estimators.
+std::size_t campaign_size(const CampaignSpec& spec);
+
+}  // namespace copterhealth::evaluation

@@ -1,0 +1,65 @@
+// The paper's case study (section 4, Table 1): one scenario flown once per estimator, each in
+// its own closed loop with the same random numbers, every step evaluated.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "copterhealth/evaluation/flight_evaluation.hpp"
+
+namespace copterhealth::evaluation {
+
+/// The estimators of the case study, by observer name (`--observer`, `--estimator`).
+inline const std::vector<std::string>& case_study_estimators() {
+  static const std::vector<std::string> names = {"ekf", "classic-imm", "modified-imm"};
+  return names;
+}
+
+/// "classic-imm" -> "classic_imm": the name of an estimator's output directory and JSON key.
+std::string output_name(const std::string& estimator);
+
+// TEMPORARY until health/interval_health.hpp lands.
+struct IntervalHealthWindow {
+  double t_start, t_end, H_interval;
+};
+class IntervalHealthAccumulator {
+ public:
+  explicit IntervalHealthAccumulator(double window) : window_(window) {}
+  void add(double t, double H) {
+    if (count_ == 0) start_ = t - 1e-9;
+    sum_ += H;
+    ++count_;
+    if (t >= start_ + window_ - 1e-9) {
+      windows_.push_back({start_, t, sum_ / count_});
+      sum_ = 0;
+      count_ = 0;
+    }
+  }
+  std::vector<IntervalHealthWindow> finish() const { return windows_; }
+ private:
+  double window_, start_ = 0, sum_ = 0;
+  long count_ = 0;
+  std::vector<IntervalHealthWindow> windows_;
+};
+
+/// What one estimator's flight gave.
+struct EstimatorFlight {
+  std::string estimator;
+  std::optional<FlightMetrics> metrics;
+  std::vector<IntervalHealthWindow> interval_health;
+  double seconds_per_cycle = 0.0;  // wall-clock time of the observer's step, mean over the flight
+};
+
+/// Sees every evaluated step (to write flight.csv).
+using EvaluatedStepSink = std::function<void(const multicopter::StepRecord&, const multicopter::EstimateSnapshot&,
+                                             const HealthOfStep&)>;
+
+/// Fly `scenario` with `estimator` (an observer name) in the loop and evaluate every step.
+/// Throws InputError for an unknown estimator.
+EstimatorFlight fly_and_evaluate(const multicopter::Scenario& scenario, std::uint64_t seed,
+                                 const std::string& estimator, const EvaluatedStepSink& sink = {});
+
+}  // namespace copterhealth::evaluation

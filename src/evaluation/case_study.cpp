@@ -1,0 +1,68 @@
+#include "copterhealth/evaluation/case_study.hpp"
+
+#include <algorithm>
+#include <chrono>
+
+#include "copterhealth/core/error.hpp"
+#include "copterhealth/multicopter/observers.hpp"
+
+namespace copterhealth::evaluation {
+namespace {
+
+using namespace multicopter;
+
+/// Times another observer's step (the estimator's cost per cycle) without changing it.
+class TimedObserver final : public Observer {
+ public:
+  explicit TimedObserver(Observer& inner) : inner_(inner) {}
+  std::string_view name() const override { return inner_.name(); }
+  void reset(const State& x, const StateCovariance& P) override { inner_.reset(x, P); }
+  const State& step(const ObserverInput& input) override {
+    const auto start = std::chrono::steady_clock::now();
+    const State& estimate = inner_.step(input);
+    elapsed_ += std::chrono::steady_clock::now() - start;
+    ++steps_;
+    return estimate;
+  }
+  void snapshot(EstimateSnapshot& out) const override { inner_.snapshot(out); }
+  double seconds_per_step() const {
+    return steps_ ? std::chrono::duration<double>(elapsed_).count() / static_cast<double>(steps_) : 0.0;
+  }
+
+ private:
+  Observer& inner_;
+  std::chrono::steady_clock::duration elapsed_{};
+  long steps_ = 0;
+};
+
+}  // namespace
+
+std::string output_name(const std::string& estimator) {
+  std::string name = estimator;
+  std::replace(name.begin(), name.end(), '-', '_');
+  return name;
+}
+
+EstimatorFlight fly_and_evaluate(const Scenario& scenario, std::uint64_t seed, const std::string& estimator,
+                                 const EvaluatedStepSink& sink) {
+  const auto observer = make_observer(estimator, scenario);
+  if (!observer) throw InputError("", 0, "estimator", "unknown estimator '" + estimator + "'");
+  TimedObserver timed(*observer);
+  FlightEvaluator evaluator(scenario, /*with_truth=*/true);
+  evaluation::IntervalHealthAccumulator windows(scenario.health.window);
+  EstimateSnapshot estimate;
+  simulate(scenario, seed, timed, [&](const StepRecord& step, const Observer& in_loop) {
+    in_loop.snapshot(estimate);
+    const HealthOfStep health = evaluator.add(step, estimate);
+    windows.add(step.t, health.H);
+    if (sink) sink(step, estimate, health);
+  });
+  EstimatorFlight flight;
+  flight.estimator = estimator;
+  flight.metrics = evaluator.metrics();
+  flight.interval_health = windows.finish();
+  flight.seconds_per_cycle = timed.seconds_per_step();
+  return flight;
+}
+
+}  // namespace copterhealth::evaluation

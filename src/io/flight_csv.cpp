@@ -1,0 +1,42 @@
+#include "copterhealth/io/flight_csv.hpp"
+
+#include <cmath>
+
+#include "copterhealth/io/simulation_csv.hpp"
+#include "copterhealth/io/text_file.hpp"
+
+namespace copterhealth::io {
+
+using namespace multicopter;
+
+std::vector<std::string> flight_columns() {
+  std::vector<std::string> columns = {"k", "t", "mode_true", "anomaly", "px", "py", "pz", "y_px", "y_py", "y_pz"};
+  for (auto& column : estimate_columns()) columns.push_back(column);
+  for (const char* column : {"H", "H_threshold", "pM_x", "pM_y", "pM_z"}) columns.emplace_back(column);
+  return columns;
+}
+
+void write_flight_header(std::ostream& out) { write_header(out, flight_columns()); }
+
+namespace {
+/// A measurement cell: empty when there was no reading.
+std::string reading(double value) { return std::isnan(value) ? std::string() : format_number(value); }
+}  // namespace
+
+void write_flight_row(std::ostream& out, const StepRecord& step, const EstimateSnapshot& estimate,
+                      const evaluation::HealthOfStep& health, bool with_truth) {
+  out << step.k << ',' << format_number(step.t) << ',';
+  if (with_truth) {
+    out << static_cast<int>(step.mode_true) << ',' << anomaly_label(step.anomaly);
+    for (int i = 0; i < 3; ++i) out << ',' << format_number(step.truth[kPx + i]);
+  } else {
+    out << ",,,,";
+  }
+  for (int i = 0; i < 3; ++i) out << ',' << reading(step.y[kPx + i]);
+  write_estimate_cells(out, estimate);
+  out << ',' << format_number(health.H) << ',' << format_number(health.H_threshold);
+  for (int i = 0; i < 3; ++i) out << ',' << format_number(step.mission->position[i]);
+  out << '\n';
+}
+
+}  // namespace copterhealth::io
