@@ -1,9 +1,11 @@
 find_package(GTest REQUIRED)
+# Boost.Math (closed forms, quadrature, high precision) for independent reference values.
+find_package(Boost 1.74 REQUIRED)
 # One test binary: every *_test.cpp under tests/ (mirroring the layers of include/).
 file(GLOB_RECURSE COPTERHEALTH_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 add_executable(copterhealth_tests ${COPTERHEALTH_TEST_SOURCES})
 target_link_libraries(copterhealth_tests PRIVATE copterhealth GTest::gtest GTest::gtest_main
-  nlohmann_json::nlohmann_json)
+  nlohmann_json::nlohmann_json Boost::headers)
 target_include_directories(copterhealth_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(copterhealth_tests PRIVATE -Wall -Wextra)
 target_compile_definitions(copterhealth_tests PRIVATE

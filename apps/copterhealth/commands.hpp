@@ -13,5 +13,6 @@ using Action = std::function<int()>;
 /// Adds a subcommand to `app`; when it is chosen, its action is stored in `action`.
 void add_scenario_command(CLI::App& app, Action& action);
 void add_simulate_command(CLI::App& app, Action& action);
+void add_health_degree_command(CLI::App& app, Action& action);
 
 }  // namespace copterhealth::cli

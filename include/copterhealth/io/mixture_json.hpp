@@ -1,0 +1,37 @@
+// The input of the `health-degree` verb: a Gaussian mixture of the estimated position and the
+// health set around the mission point (docs/health-degree.md, docs/formats.md).
+//
+//   {"region": "ball" | "box",          optional, default "ball"
+//    "eps": number > 0,                  radius of the health set [m]
+//    "center": [x, y, z],                mission point pM [m]
+//    "components": [{"weight": w, "mean": [x, y, z], "cov": [[..], [..], [..]]}, ...]}
+//
+// Refused, with an InputError naming the field (e.g. "components[1].cov: not symmetric"):
+// syntax errors (with byte offset and line), a repeated or unknown key, a missing key, a
+// wrong shape, a non-number, NaN or infinity (a literal such as 1e999 included), eps <= 0,
+// no components, a negative weight, weights not summing to 1 within 1e-9, a covariance not
+// symmetric within 1e-12 relative or with an eigenvalue below -1e-12 times its largest.
+#pragma once
+
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "copterhealth/health/region_probability.hpp"
+
+namespace copterhealth::io {
+
+struct MixtureInput {
+  health::Region region = health::Region::ball;
+  double eps = 0.0;
+  Vector3 center = Vector3::Zero();
+  std::vector<health::MixtureComponent> components;
+};
+
+/// Parse and validate the text; `source` names it in messages.
+MixtureInput parse_mixture_json(std::string_view text, const std::string& source);
+
+/// Read and validate a file; "-" reads standard input.
+MixtureInput read_mixture_json(const std::string& path);
+
+}  // namespace copterhealth::io

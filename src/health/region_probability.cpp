@@ -1,0 +1,776 @@
+// Gaussian probabilities of the health set (paper eq. 11, 13-14). The methods and their
+// error bounds are derived in docs/health-degree.md; the section numbers below follow it.
+//
+// Everything is computed in units of eps: x = (p - center) / eps ~ N(d, S), S = cov / eps^2,
+// and the health set becomes the unit ball or the unit cube. Both are convex, which the
+// quadrature relies on (section 4): the Gaussian measure of the sections of a convex set is
+// log-concave (Prekopa-Leindler), so every integrand below is a standard normal density
+// times a log-concave function.
+#include "copterhealth/health/region_probability.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <optional>
+#include <stdexcept>
+#include <string>
+
+#include <Eigen/Eigenvalues>
+
+#include "copterhealth/core/error.hpp"
+
+namespace copterhealth::health {
+namespace {
+
+constexpr double kEpsilon = std::numeric_limits<double>::epsilon();
+
+// Eigenvalues at or below this fraction of the largest are treated as exactly zero: they
+// are under the eigensolver's backward error (~eps ||S||), and dropping one changes the
+// probability only at second order, O(lambda_i / lambda_max) (docs section 3.1).
+constexpr double kNegligibleVarianceRatio = 8.0 * kEpsilon;
+
+// Eigenvalues below -kIndefiniteRatio * lambda_max mean the covariance is not positive
+// semi-definite (the JSON validator uses the same bound); smaller negative ones are rounding.
+constexpr double kIndefiniteRatio = 1e-12;
+
+// Residual allowed of the closed-form eigensolver before QR iteration is used instead.
+constexpr double kDirectSolverTolerance = 64.0 * kEpsilon;
+
+// ---------------------------------------------------------------------------------------
+// 1. The standard normal distribution
+// ---------------------------------------------------------------------------------------
+
+constexpr double kInvSqrt2 = 1.0 / std::numbers::sqrt2;
+constexpr double kInvSqrt2Pi = std::numbers::inv_sqrtpi / std::numbers::sqrt2;
+
+double normal_density(double z) { return kInvSqrt2Pi * std::exp(-0.5 * z * z); }
+
+// P(Z > z).
+double normal_upper_tail(double z) { return 0.5 * std::erfc(z * kInvSqrt2); }
+
+// Kronrod's 21-point extension of the 10-point Gauss-Legendre rule on [-1, 1] (the QK21
+// rule of QUADPACK, Piessens et al. 1983): nodes +-x_k, x_0 = 0; the Gauss nodes are the
+// odd-numbered Kronrod nodes.
+constexpr std::array<double, 11> kKronrodNodes = {
+    0.0,
+    0.14887433898163122, 0.29439286270146020, 0.43339539412924721, 0.56275713466860466,
+    0.67940956829902444, 0.78081772658641690, 0.86506336668898454, 0.93015749135570824,
+    0.97390652851717174, 0.99565716302580809};
+constexpr std::array<double, 11> kKronrodWeights = {
+    0.14944555400291690,
+    0.14773910490133849, 0.14277593857706009, 0.13470921731147334, 0.12349197626206584,
+    0.10938715880229764, 0.093125454583697601, 0.075039674810919957, 0.054755896574351995,
+    0.032558162307964725, 0.011694638867371874};
+constexpr std::array<double, 5> kGaussWeights = {  // at Kronrod nodes 1, 3, 5, 7, 9
+    0.29552422471475287, 0.26926671930999635, 0.21908636251598204, 0.14945134915058059,
+    0.066671344308688138};
+
+/// P(lo <= Z <= hi) for Z ~ N(0, 1), with a small relative error everywhere: a difference of
+/// two tails is taken only where it cannot cancel badly (their ratio stays below ~0.62).
+double normal_interval(double lo, double hi) {
+  if (!(lo < hi)) return 0.0;
+  if (lo < 0.0 && hi > 0.0) return 0.5 * (std::erf(hi * kInvSqrt2) - std::erf(lo * kInvSqrt2));
+  if (hi <= 0.0) {  // reflect into 0 <= lo < hi
+    const double upper = -lo;
+    lo = -hi;
+    hi = upper;
+  }
+  const double width = hi - lo;
+  if (width <= 0.5 && width * hi <= 1.0) {
+    // Narrow interval: 10-point Gauss-Legendre on the density. Its error term,
+    // w^21 (10!)^4 / (21 (20!)^3) phi^(20), is below 2e-24 relative when w <= 1/2, w hi <= 1.
+    const double centre = 0.5 * (lo + hi), half = 0.5 * width;
+    double sum = 0.0;
+    for (std::size_t k = 0; k < kGaussWeights.size(); ++k) {
+      const double dz = half * kKronrodNodes[2 * k + 1];
+      sum += kGaussWeights[k] * (normal_density(centre - dz) + normal_density(centre + dz));
+    }
+    return half * sum;
+  }
+  return normal_upper_tail(lo) - normal_upper_tail(hi);
+}
+
+/// P(chi^2_dof > x) for dof = 1, 2, 3, in closed form.
+double chi_square_upper_tail(int dof, double x) {
+  const double half = 0.5 * x;
+  switch (dof) {
+    case 1: return std::erfc(std::sqrt(half));
+    case 2: return std::exp(-half);
+    default: return std::erfc(std::sqrt(half)) + 2.0 * std::sqrt(half / std::numbers::pi) * std::exp(-half);
+  }
+}
+
+// ---------------------------------------------------------------------------------------
+// 2. Quadrature of a standard normal density times a log-concave function (docs 4.1)
+// ---------------------------------------------------------------------------------------
+
+struct Estimate {
+  double value = 0.0;
+  double error = 0.0;
+};
+
+// Relative accuracy asked of every one-dimensional integral.
+constexpr double kQuadratureTolerance = 1e-14;
+// Segments one piece may be split into by the adaptive rule (at most 21 (2n - 1) calls).
+constexpr std::size_t kMaxSegments = 24;
+// Cut points around the mode guess, in standard deviations of z: the integrand falls at
+// least like exp(-t^2/2) beyond its mode, so 14 is far past any double-precision tail.
+constexpr std::array<double, 6> kPieceOffsets = {1.0, 2.5, 4.5, 7.0, 10.0, 14.0};
+constexpr int kMaxBreaks = 8;
+constexpr double kSqrtHalfPi = 1.2533141373155003;  // int_0^inf exp(-t^2/2) dt
+
+template <class F>
+Estimate gauss_kronrod(F& f, double a, double b) {
+  const double centre = 0.5 * (a + b), half = 0.5 * (b - a);
+  double kronrod = kKronrodWeights[0] * f(centre), gauss = 0.0;
+  for (std::size_t k = 1; k < kKronrodNodes.size(); ++k) {
+    const double dz = half * kKronrodNodes[k];
+    const double pair = f(centre - dz) + f(centre + dz);
+    kronrod += kKronrodWeights[k] * pair;
+    if (k % 2 == 1) gauss += kGaussWeights[k / 2] * pair;
+  }
+  kronrod *= half;
+  gauss *= half;
+  // QUADPACK's error model for a non-negative integrand: the Kronrod result's error scales
+  // like the 3/2 power of its difference from the Gauss result (without QUADPACK's 50 eps
+  // floor, which would stop us short of the accuracy the erfc-based integrands support).
+  const double scale = std::abs(kronrod);
+  const double difference = std::abs(kronrod - gauss);
+  const double error = scale > 0.0 ? scale * std::min(1.0, std::pow(200.0 * difference / scale, 1.5))
+                                   : difference;
+  return {kronrod, error};
+}
+
+/// Globally adaptive Gauss-Kronrod on [a, b]: the segment with the largest error estimate is
+/// halved until the total meets the tolerance or kMaxSegments are in use (bounded cost, and
+/// no heap: the segments live on the stack).
+template <class F>
+Estimate adaptive_gauss_kronrod(F& f, double a, double b, double absolute_tolerance) {
+  struct Segment {
+    double a, b;
+    Estimate estimate;
+  };
+  std::array<Segment, kMaxSegments> segments;
+  segments[0] = {a, b, gauss_kronrod(f, a, b)};
+  std::size_t count = 1;
+  Estimate total = segments[0].estimate;
+  while (count < segments.size() &&
+         total.error > std::max(absolute_tolerance, kQuadratureTolerance * total.value)) {
+    std::size_t worst = 0;
+    for (std::size_t i = 1; i < count; ++i)
+      if (segments[i].estimate.error > segments[worst].estimate.error) worst = i;
+    const Segment halved = segments[worst];
+    const double middle = 0.5 * (halved.a + halved.b);
+    if (!(halved.a < middle && middle < halved.b)) break;  // at the resolution of doubles
+    segments[worst] = {halved.a, middle, gauss_kronrod(f, halved.a, middle)};
+    segments[count++] = {middle, halved.b, gauss_kronrod(f, middle, halved.b)};
+    total = {};
+    for (std::size_t i = 0; i < count; ++i) {
+      total.value += segments[i].estimate.value;
+      total.error += segments[i].estimate.error;
+    }
+  }
+  return total;
+}
+
+/// int_lo^hi f for f = phi(z) g(z) with g log-concave on [lo, hi] (zero outside). Such an f
+/// is unimodal and beyond its mode falls at least like a unit Gaussian,
+///   f(e + t) <= f(e) exp(-t^2/2)  for t >= 0, e past the mode,
+/// so the integral is built outwards from a guess of the mode, piece by piece, and a side is
+/// closed as soon as its remaining tail, at most f(e) sqrt(pi/2), is negligible. `breaks`
+/// are points where g is not analytic (kinks); `vanishing_ends`: g vanishes like a square
+/// root at lo and hi, which the substitution z = end -+ h w^2 makes analytic.
+template <class F>
+Estimate integrate_log_concave(F& f, double lo, double hi, double mode,
+                               std::span<const double> breaks, bool vanishing_ends) {
+  if (!(lo < hi)) return {};
+  mode = std::clamp(mode, lo, hi);
+  std::array<double, 4 + 2 * kPieceOffsets.size() + kMaxBreaks> cuts;
+  std::size_t count = 0;
+  cuts[count++] = lo;
+  cuts[count++] = hi;
+  if (mode > lo && mode < hi) cuts[count++] = mode;
+  for (const double cut : breaks)
+    if (cut > lo && cut < hi && count + 2 < cuts.size()) cuts[count++] = cut;
+  for (const double offset : kPieceOffsets) {
+    if (mode - offset > lo) cuts[count++] = mode - offset;
+    if (mode + offset < hi) cuts[count++] = mode + offset;
+  }
+  if (count == 2) cuts[count++] = 0.5 * (lo + hi);  // each piece then has one end at most
+  std::sort(cuts.begin(), cuts.begin() + count);
+  count = static_cast<std::size_t>(std::unique(cuts.begin(), cuts.begin() + count) - cuts.begin());
+  const std::size_t pieces = count - 1;
+
+  auto integrate_piece = [&](std::size_t i, double absolute_tolerance) {
+    const double a = cuts[i], b = cuts[i + 1], length = b - a;
+    if (vanishing_ends && i == 0) {
+      auto substituted = [&](double w) { return f(a + length * w * w) * 2.0 * length * w; };
+      return adaptive_gauss_kronrod(substituted, 0.0, 1.0, absolute_tolerance);
+    }
+    if (vanishing_ends && i == pieces - 1) {
+      auto substituted = [&](double w) { return f(b - length * w * w) * 2.0 * length * w; };
+      return adaptive_gauss_kronrod(substituted, 0.0, 1.0, absolute_tolerance);
+    }
+    return adaptive_gauss_kronrod(f, a, b, absolute_tolerance);
+  };
+
+  // Index of the first piece right of the mode (== pieces when the mode is hi).
+  const std::size_t first_right =
+      static_cast<std::size_t>(std::lower_bound(cuts.begin(), cuts.begin() + count, mode) - cuts.begin());
+  Estimate total;
+  auto add = [&total](const Estimate& piece) {
+    total.value += piece.value;
+    total.error += piece.error;
+  };
+  if (first_right < pieces) add(integrate_piece(first_right, 0.0));
+  if (first_right > 0) add(integrate_piece(first_right - 1, 0.0));
+
+  const double f_mode = (mode > lo && mode < hi) ? f(mode) : 0.0;
+  // Walks one side outwards from its central piece; `step` is +1 (right) or -1 (left).
+  auto walk = [&](std::size_t central, int step) {
+    double f_previous = f_mode;
+    for (std::size_t i = central;;) {
+      const double edge = step > 0 ? cuts[i + 1] : cuts[i];
+      if (edge == lo || edge == hi) return;
+      const double f_edge = f(edge);
+      const double tail_bound = f_edge * kSqrtHalfPi;
+      if (f_edge <= f_previous && tail_bound <= kQuadratureTolerance * total.value) {
+        total.error += tail_bound;
+        return;
+      }
+      f_previous = f_edge;
+      i = step > 0 ? i + 1 : i - 1;
+      add(integrate_piece(i, kQuadratureTolerance * total.value));
+    }
+  };
+  if (first_right < pieces) walk(first_right, +1);
+  if (first_right > 0) walk(first_right - 1, -1);
+  return total;
+}
+
+// ---------------------------------------------------------------------------------------
+// 3. Ball (docs section 3)
+// ---------------------------------------------------------------------------------------
+
+/// sum_i (b_i + sigma_i z_i)^2 <= 1 with z ~ N(0, I): the ball problem in principal axes,
+/// in units of the radius, after the deterministic directions were removed.
+/// sigma ascending and positive.
+struct ReducedBall {
+  int dims = 0;
+  std::array<double, 3> sigma{};
+  std::array<double, 3> offset{};
+};
+
+struct Range {
+  double lo = 0.0;
+  double hi = 0.0;
+};
+
+/// The z with (b + sigma z)^2 <= b^2 + slack, i.e. sigma^2 z^2 + 2 b sigma z <= slack: the
+/// roots taken without cancellation (the small one from the product of the roots).
+Range quadratic_range(double b, double sigma, double slack) {
+  const double radius_squared = b * b + slack;
+  if (!(radius_squared > 0.0)) return {};
+  const double root = std::sqrt(radius_squared);
+  if (b >= 0.0) return {-(b + root) / sigma, slack / (sigma * (b + root))};
+  return {-slack / (sigma * (root - b)), (root - b) / sigma};
+}
+
+/// Mode, in z_first, of the Gaussian restricted to the ball section over coordinates
+/// first..dims-1 whose slack (radius^2 minus the squared offsets) is `slack`. Outside the
+/// section the mode is y_i = b_i / (1 + mu lambda_i) with |y| = radius (the trust-region
+/// problem); Newton on 1/|y(mu)| - 1/radius converges monotonically from mu = 0.
+double section_mode(const ReducedBall& ball, int first, double slack) {
+  if (slack >= 0.0) return 0.0;
+  double radius_squared = slack;
+  for (int i = first; i < ball.dims; ++i) radius_squared += ball.offset[i] * ball.offset[i];
+  if (!(radius_squared > 0.0)) return 0.0;
+  const double inverse_radius = 1.0 / std::sqrt(radius_squared);
+  double mu = 0.0;
+  for (int iteration = 0; iteration < 50; ++iteration) {
+    double norm_squared = 0.0, slope_sum = 0.0;
+    for (int i = first; i < ball.dims; ++i) {
+      const double variance = ball.sigma[i] * ball.sigma[i];
+      const double y = ball.offset[i] / (1.0 + mu * variance);
+      norm_squared += y * y;
+      slope_sum += y * y * variance / (1.0 + mu * variance);
+    }
+    const double norm = std::sqrt(norm_squared);
+    const double residual = 1.0 / norm - inverse_radius;
+    const double slope = slope_sum / (norm_squared * norm);
+    if (std::abs(residual) <= 1e-12 * inverse_radius || !(slope > 0.0)) break;
+    mu -= residual / slope;
+  }
+  const double variance = ball.sigma[first] * ball.sigma[first];
+  return -ball.offset[first] * mu * ball.sigma[first] / (1.0 + mu * variance);
+}
+
+/// Section 3.3: nested quadrature over z_0 (.. z_{dims-2}), erfc in the innermost
+/// coordinate (the largest sigma). `slack` = 1 - sum over the remaining coordinates of b_i^2
+/// minus what the outer coordinates used.
+Estimate ball_quadrature(const ReducedBall& ball, int coordinate, double slack) {
+  const double b = ball.offset[coordinate], sigma = ball.sigma[coordinate];
+  // y_j^2 may use the radius^2 left by the outer coordinates: slack + sum_{i>=j} b_i^2.
+  double later_offsets_squared = 0.0;
+  for (int i = coordinate + 1; i < ball.dims; ++i) later_offsets_squared += ball.offset[i] * ball.offset[i];
+  const Range range = quadratic_range(b, sigma, slack + later_offsets_squared);
+  if (coordinate == ball.dims - 1) return {normal_interval(range.lo, range.hi), 0.0};
+  double worst_inner_error = 0.0;  // relative
+  auto integrand = [&](double z) {
+    const double inner_slack = slack - sigma * z * (2.0 * b + sigma * z);
+    const Estimate inner = ball_quadrature(ball, coordinate + 1, inner_slack);
+    if (inner.value > 0.0) worst_inner_error = std::max(worst_inner_error, inner.error / inner.value);
+    return normal_density(z) * inner.value;
+  };
+  Estimate result = integrate_log_concave(integrand, range.lo, range.hi,
+                                          section_mode(ball, coordinate, slack), {}, true);
+  result.error += worst_inner_error * result.value;
+  return result;
+}
+
+// Ruben's series is used up to this many terms (its cost is linear in the count, about
+// 2 ns a term); beyond, the quadrature takes over.
+constexpr int kRubenMaxTerms = 4000;
+
+/// Section 3.2: Ruben (1962), P(Q <= 1) for Q = sum_i lambda_i (z_i + delta_i)^2, as the
+/// mixture sum_k a_k P(chi^2_{n+2k} <= 1/beta), beta = lambda_min, whose weights a_k >= 0
+/// sum to 1. Truncated after K terms the remainder lies in [0, (1 - sum_{k<K} a_k) F_{n+2K}].
+/// Empty when K would exceed kRubenMaxTerms. The dimension n is a template parameter so that
+/// the loops over it unroll and the running sums stay in registers.
+template <int n>
+std::optional<Estimate> ruben_series(const ReducedBall& ball) {
+  std::array<double, n> variance{}, q{}, c{};
+  for (int i = 0; i < n; ++i) variance[i] = ball.sigma[i] * ball.sigma[i];
+  const double beta = variance[0];
+  const double half_y = 0.5 / beta;  // P(chi^2 <= y), y = 1 / beta
+  double half_noncentrality = 0.0;
+  for (int i = 0; i < n; ++i) half_noncentrality += 0.5 * ball.offset[i] * ball.offset[i] / variance[i];
+  // The weights a_k are Poisson-like around half_noncentrality and the chi-square terms
+  // around half_y; both must stay where exp() is a normal number and the series is short.
+  if (half_y > 700.0 || half_noncentrality > 700.0) return std::nullopt;
+
+  // a_0 = prod_i sqrt(beta/lambda_i) exp(-sum delta_i^2 / 2) and
+  //   k a_k = 1/2 sum_{r<k} a_r G_{k-r},  G_m = sum_i q_i^(m-1) (q_i + m c_i),
+  // with q_i = 1 - beta/lambda_i in [0, 1) and c_i = beta delta_i^2 / lambda_i (Ruben 1962;
+  // Farebrother 1984, AS 204). G is geometric-times-linear in m, so the convolution is
+  // sum_i (q_i U_i + c_i V_i) with U_i = sum_r a_r q_i^(k-1-r), V_i = sum_r a_r (k-r) q_i^(k-1-r),
+  // carried by U_i <- q_i U_i + a_k, V_i <- q_i V_i + U_i: linear cost, positive terms only.
+  // Expanding the update, a_{k+1} = (X_k + Y a_k) / (2(k+1)) with
+  // X_k = sum_i q_i (q_i + c_i) U_i + q_i c_i V_i (the sums before a_k enters) and the
+  // constant Y = sum_i (q_i + c_i): a single multiply-add on the loop's dependency chain.
+  double a = std::exp(-half_noncentrality);  // a_k, starting at a_0
+  std::array<double, n> u_weight{}, v_weight{};
+  double y_weight = 0.0;
+  for (int i = 0; i < n; ++i) {
+    const double ratio = beta / variance[i];
+    a *= std::sqrt(ratio);
+    q[i] = 1.0 - ratio;
+    c[i] = ratio * ball.offset[i] * ball.offset[i] / variance[i];
+    u_weight[i] = q[i] * (q[i] + c[i]);
+    v_weight[i] = q[i] * c[i];
+    y_weight += q[i] + c[i];
+  }
+  std::array<double, n> u{}, v{};
+
+  // Chi-square side: t_j = exp(-y/2) (y/2)^(n/2+j) / Gamma(n/2+j+1), so that
+  // F_{n+2k}(y) = sum_{j>=k} t_j and, with S_k = a_0 + .. + a_k,
+  // sum_{k<K} a_k F_{n+2k} = sum_{j<K} t_j S_j + S_{K-1} F_{n+2K}: positive terms only.
+  const double half_n = 0.5 * n;
+  // t_0 = exp(-y/2) (y/2)^(n/2) / Gamma(n/2 + 1), with Gamma(2) = 1, Gamma(5/2) = 3 sqrt(pi)/4.
+  double t = std::exp(-half_y) * half_y *
+             (n == 3 ? std::sqrt(half_y) / (0.75 * std::sqrt(std::numbers::pi)) : 1.0);
+  double upper = chi_square_upper_tail(n, 2.0 * half_y);  // P(chi^2_{n+2k} > y), k = 0
+  double weight_sum = 0.0, weight_compensation = 0.0;     // S_k (Neumaier summation)
+  double weighted = 0.0;                                  // sum_{j<=k} t_j S_j
+
+  double order = 1.0;  // k + 1, kept as a double (no int-to-double conversion per term)
+  for (int k = 0; k < kRubenMaxTerms; ++k, order += 1.0) {
+    const double sum = weight_sum + a;
+    weight_compensation += (weight_sum >= a) ? (weight_sum - sum) + a : (a - sum) + weight_sum;
+    weight_sum = sum;
+    const double partial = weight_sum + weight_compensation;
+    weighted += t * partial;
+    upper += t;
+    // One division per term gives both 1/(k+1) and 1/(n/2+k+1): the divider, not the
+    // arithmetic, would otherwise set the speed of this loop.
+    const double reciprocal = 1.0 / (order * (half_n + order));
+    t *= half_y * order * reciprocal;  // t_{k+1}
+
+    // Truncation after K = k+1 terms, tested every 8th term (the test costs more than a
+    // term). F_{n+2K}(y) = 1 - upper while that is accurate; beyond,
+    // sum_{j>=K} t_j <= t_K / (1 - rho) with rho = (y/2) / (n/2 + K + 1) < 1.
+    const double rho_denominator = half_n + order + 1.0;
+    const bool complement_accurate = upper <= 0.5;
+    if (k % 8 == 7 && (complement_accurate || half_y < rho_denominator)) {
+      const double tail_weight = std::max(0.0, 1.0 - partial);
+      const double chi_square_bound = complement_accurate ? 1.0 - upper : t;  // times 1/(1 - rho)
+      const double one_minus_rho = complement_accurate ? 1.0 : (rho_denominator - half_y) / rho_denominator;
+      const double lower_estimate = weighted + partial * chi_square_bound;  // <= P
+      // Stop when the remainder is below half an ulp of the sum, or when 1 - S is down to
+      // the rounding the a_k carry (a few eps) and cannot be resolved further.
+      if (tail_weight * chi_square_bound <= 0.5 * kEpsilon * lower_estimate * one_minus_rho ||
+          tail_weight <= 4.0 * kEpsilon) {
+        double chi_square_tail;  // F_{n+2K}(y), accurately
+        if (complement_accurate) {
+          chi_square_tail = 1.0 - upper;
+        } else {
+          chi_square_tail = 0.0;
+          double term = t;
+          for (double j = k + 1; term > kEpsilon * chi_square_tail; ++j) {
+            chi_square_tail += term;
+            term *= half_y / (half_n + j + 1.0);
+          }
+        }
+        return Estimate{weighted + partial * chi_square_tail, tail_weight * chi_square_tail};
+      }
+    }
+
+    // Summed as a tree and with h Y formed apart, the chain a_k -> a_{k+1} is one multiply-add.
+    std::array<double, n> products;
+    for (int i = 0; i < n; ++i) products[i] = u_weight[i] * u[i] + v_weight[i] * v[i];
+    const double x_weight = n == 3 ? products[0] + (products[1] + products[n - 1]) : products[0] + products[1];
+    const double half_reciprocal = 0.5 * (half_n + order) * reciprocal;  // 1 / (2(k+1))
+    const double next = half_reciprocal * x_weight + (half_reciprocal * y_weight) * a;  // a_{k+1}
+    for (int i = 0; i < n; ++i) {
+      u[i] = q[i] * u[i] + a;
+      v[i] = q[i] * v[i] + u[i];
+    }
+    a = next;
+  }
+  return std::nullopt;
+}
+
+// ---------------------------------------------------------------------------------------
+// 4. Box (docs section 5): the cube |x_i| <= 1 in whitened coordinates x = d + W z
+// ---------------------------------------------------------------------------------------
+
+/// { z in R^Dim : A z <= c }: the six faces of the cube.
+template <int Dim>
+struct Polytope {
+  Eigen::Matrix<double, 6, Dim> A;
+  Eigen::Matrix<double, 6, 1> c;
+};
+
+/// What the quadrature needs to know about a polytope along its first coordinate.
+struct Profile {
+  Range range;                       // extent of z_0 (empty when the polytope is)
+  std::array<double, kMaxBreaks> breaks{};
+  int break_count = 0;               // z_0 of the vertices: where the sections change shape
+  double mode = 0.0;                 // z_0 of the point nearest the origin
+};
+
+template <int Dim>
+bool contains(const Polytope<Dim>& polytope, const Vector<Dim>& z) {
+  const Eigen::Matrix<double, 6, 1> slack = polytope.c - polytope.A * z;
+  for (int k = 0; k < 6; ++k) {
+    const double scale = std::abs(polytope.c[k]) + polytope.A.row(k).cwiseAbs().dot(z.cwiseAbs());
+    if (slack[k] < -1e-12 * scale) return false;
+  }
+  return true;
+}
+
+/// Projection of the origin on {z : A_S z = c_S} for the rows in `rows` (count <= Dim);
+/// empty when those rows are (nearly) linearly dependent.
+template <int Dim>
+std::optional<Vector<Dim>> project_origin(const Polytope<Dim>& polytope, const std::array<int, 3>& rows,
+                                          int count) {
+  if (count == 0) return Vector<Dim>::Zero();
+  Eigen::Matrix<double, Eigen::Dynamic, Dim, 0, 3, Dim> normals(count, Dim);
+  Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 3, 1> levels(count);
+  for (int i = 0; i < count; ++i) {
+    normals.row(i) = polytope.A.row(rows[i]);
+    levels[i] = polytope.c[rows[i]];
+  }
+  const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 3, 3> gram = normals * normals.transpose();
+  // Only exactly dependent rows are refused: nearly parallel faces are common (a thin
+  // covariance direction stretches the cube into a long prism) and give genuine vertices;
+  // a point from an ill-conditioned solve is still checked for feasibility by the caller.
+  if (gram.determinant() == 0.0) return std::nullopt;
+  // A vertex (count == Dim) is solved for directly: the normal equations would square the
+  // condition number of a stretched polytope and push its vertices off their own faces.
+  const Vector<Dim> point = count == Dim ? Vector<Dim>(normals.fullPivLu().solve(levels))
+                                         : Vector<Dim>(normals.transpose() * gram.partialPivLu().solve(levels));
+  if (!point.allFinite()) return std::nullopt;
+  return point;
+}
+
+/// Vertices and nearest point by enumeration of active sets: a vertex is where Dim faces
+/// meet; the point nearest the origin is the projection of the origin on the face (of some
+/// dimension) that contains it, so it is the feasible projection of least norm.
+template <int Dim>
+Profile profile(const Polytope<Dim>& polytope) {
+  Profile result;
+  result.range = {std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()};
+  double nearest = std::numeric_limits<double>::infinity();
+  auto consider = [&](const std::array<int, 3>& rows, int count) {
+    const std::optional<Vector<Dim>> point = project_origin(polytope, rows, count);
+    if (!point || !contains(polytope, *point)) return;
+    const double z0 = (*point)[0];
+    if (count == Dim) {
+      result.range.lo = std::min(result.range.lo, z0);
+      result.range.hi = std::max(result.range.hi, z0);
+      if (result.break_count < kMaxBreaks) result.breaks[result.break_count++] = z0;
+    }
+    if (point->squaredNorm() < nearest) {
+      nearest = point->squaredNorm();
+      result.mode = z0;
+    }
+  };
+  consider({0, 0, 0}, 0);
+  for (int i = 0; i < 6; ++i) {
+    consider({i, 0, 0}, 1);
+    for (int j = i + 1; j < 6; ++j) {
+      consider({i, j, 0}, 2);
+      if constexpr (Dim == 3)
+        for (int k = j + 1; k < 6; ++k) consider({i, j, k}, 3);
+    }
+  }
+  if (!(result.range.lo < result.range.hi)) result.range = {};
+  return result;
+}
+
+/// P(z_last in its interval) for the given outer coordinates: the innermost level.
+template <int Dim>
+double innermost_probability(const Polytope<Dim>& polytope, const Vector<Dim>& outer) {
+  constexpr int last = Dim - 1;
+  double lo = -std::numeric_limits<double>::infinity(), hi = std::numeric_limits<double>::infinity();
+  for (int k = 0; k < 6; ++k) {
+    const double coefficient = polytope.A(k, last);
+    if (coefficient == 0.0) continue;  // a face parallel to z_last: the outer range holds it
+    const double bound = (polytope.c[k] - polytope.A.row(k).head(last).dot(outer.head(last))) / coefficient;
+    if (coefficient > 0.0) hi = std::min(hi, bound);
+    else lo = std::max(lo, bound);
+  }
+  return normal_interval(lo, hi);
+}
+
+/// The section of a polytope at z_0 = value, in the remaining coordinates.
+Polytope<2> section(const Polytope<3>& polytope, double value) {
+  Polytope<2> result;
+  result.A = polytope.A.rightCols<2>();
+  result.c = polytope.c - polytope.A.col(0) * value;
+  return result;
+}
+
+Estimate polygon_probability(const Polytope<2>& polygon) {
+  const Profile shape = profile(polygon);
+  auto integrand = [&](double z) { return normal_density(z) * innermost_probability(polygon, Vector<2>(z, 0.0)); };
+  return integrate_log_concave(integrand, shape.range.lo, shape.range.hi, shape.mode,
+                               std::span<const double>(shape.breaks.data(), shape.break_count), false);
+}
+
+Estimate polyhedron_probability(const Polytope<3>& polyhedron) {
+  const Profile shape = profile(polyhedron);
+  double worst_inner_error = 0.0;
+  auto integrand = [&](double z) {
+    const Estimate inner = polygon_probability(section(polyhedron, z));
+    if (inner.value > 0.0) worst_inner_error = std::max(worst_inner_error, inner.error / inner.value);
+    return normal_density(z) * inner.value;
+  };
+  Estimate result = integrate_log_concave(integrand, shape.range.lo, shape.range.hi, shape.mode,
+                                          std::span<const double>(shape.breaks.data(), shape.break_count), false);
+  result.error += worst_inner_error * result.value;
+  return result;
+}
+
+// ---------------------------------------------------------------------------------------
+// 5. Arguments and the principal axes
+// ---------------------------------------------------------------------------------------
+
+void check_arguments(const char* function, const Vector3& mean, const Matrix3& cov, const Vector3& center,
+                     double eps) {
+  if (!(eps > 0.0) || !std::isfinite(eps))
+    throw std::invalid_argument(std::string(function) + ": eps must be positive and finite, got " +
+                                std::to_string(eps));
+  if (!mean.allFinite() || !center.allFinite() || !cov.allFinite())
+    throw std::invalid_argument(std::string(function) + ": mean, center and cov must be finite");
+}
+
+/// x = (p - center) / eps ~ N(offset, V diag(variance) V^T) with variance ascending (>= 0).
+struct PrincipalAxes {
+  Vector3 variance;
+  Matrix3 axes;  // columns: eigenvectors
+  Vector3 mean;  // d = (mean - center) / eps in the original axes
+};
+
+PrincipalAxes principal_axes(const char* function, const Vector3& mean, const Matrix3& cov,
+                             const Vector3& center, double eps) {
+  // Divide twice rather than by eps^2, which could overflow or underflow on its own.
+  const Matrix3 scaled = (0.5 * (cov + cov.transpose()) / eps) / eps;
+  // The closed-form 3x3 solver is four times faster than QR iteration; it is kept only when
+  // its eigenvectors are orthonormal and reproduce S to a few ulps of ||S||.
+  Eigen::SelfAdjointEigenSolver<Matrix3> solver;
+  solver.computeDirect(scaled);
+  const Matrix3& axes = solver.eigenvectors();
+  const double size = scaled.cwiseAbs().maxCoeff();
+  const bool accurate =
+      (axes.transpose() * axes - Matrix3::Identity()).cwiseAbs().maxCoeff() <= kDirectSolverTolerance &&
+      (axes * solver.eigenvalues().asDiagonal() * axes.transpose() - scaled).cwiseAbs().maxCoeff() <=
+          kDirectSolverTolerance * size;
+  if (!accurate) solver.compute(scaled);
+  Vector3 variance = solver.eigenvalues();
+  const double largest = std::max(variance[2], 0.0);
+  if (variance[0] < -kIndefiniteRatio * largest)
+    throw NumericalError(std::string(function) + ": covariance is not positive semi-definite (eigenvalue " +
+                         std::to_string(variance[0] * eps * eps) + ")");
+  for (int i = 0; i < 3; ++i)
+    if (variance[i] <= kNegligibleVarianceRatio * largest) variance[i] = 0.0;
+  return {variance, solver.eigenvectors(), (mean - center) / eps};
+}
+
+ProbabilityEstimate make(double probability, double error, ProbabilityMethod method) {
+  return {std::clamp(probability, 0.0, 1.0), error, method};
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------
+// Public functions
+// ---------------------------------------------------------------------------------------
+
+std::string_view to_string(Region region) { return region == Region::box ? "box" : "ball"; }
+
+bool parse(std::string_view text, Region& region) {
+  if (text == "ball") region = Region::ball;
+  else if (text == "box") region = Region::box;
+  else return false;
+  return true;
+}
+
+std::string_view to_string(ProbabilityMethod method) {
+  switch (method) {
+    case ProbabilityMethod::exact: return "exact";
+    case ProbabilityMethod::ruben_series: return "ruben-series";
+    case ProbabilityMethod::nested_quadrature: return "nested-quadrature";
+  }
+  return "?";
+}
+
+ProbabilityEstimate ball_probability_estimate(const Vector3& mean, const Matrix3& cov, const Vector3& center,
+                                              double eps) {
+  check_arguments("ball_probability", mean, cov, center, eps);
+  const PrincipalAxes principal = principal_axes("ball_probability", mean, cov, center, eps);
+  const Vector3 offset = principal.axes.transpose() * principal.mean;
+
+  // Zero-variance directions are constants: they use up part of the radius (section 3.1).
+  double radius_squared = 1.0;
+  ReducedBall ball;
+  for (int i = 0; i < 3; ++i) {
+    if (principal.variance[i] == 0.0) {
+      radius_squared -= offset[i] * offset[i];
+    } else {
+      ball.sigma[ball.dims] = std::sqrt(principal.variance[i]);
+      ball.offset[ball.dims] = offset[i];
+      ++ball.dims;
+    }
+  }
+  if (ball.dims == 0) return make(radius_squared >= 0.0 ? 1.0 : 0.0, 0.0, ProbabilityMethod::exact);
+  if (!(radius_squared > 0.0)) return make(0.0, 0.0, ProbabilityMethod::exact);
+  const double radius = std::sqrt(radius_squared);
+  double offset_squared = 0.0;
+  for (int i = 0; i < ball.dims; ++i) {
+    ball.sigma[i] /= radius;
+    ball.offset[i] /= radius;
+    offset_squared += ball.offset[i] * ball.offset[i];
+  }
+  const double slack = 1.0 - offset_squared;
+
+  if (ball.dims == 1) {
+    const Range range = quadratic_range(ball.offset[0], ball.sigma[0], slack);
+    return make(normal_interval(range.lo, range.hi), 0.0, ProbabilityMethod::exact);
+  }
+
+  // Rigorous bounds from the balls around the mean inside and outside the unit ball
+  // (section 3.4): when they settle the answer to half an ulp, they are the answer.
+  const double distance = std::sqrt(offset_squared);
+  const double largest_variance = ball.sigma[ball.dims - 1] * ball.sigma[ball.dims - 1];
+  if (distance < 1.0) {
+    const double outside = chi_square_upper_tail(ball.dims, (1.0 - distance) * (1.0 - distance) / largest_variance);
+    if (outside <= 0.5 * 0.5 * kEpsilon) return make(1.0, outside, ProbabilityMethod::exact);
+  } else {
+    const double inside = chi_square_upper_tail(ball.dims, (distance - 1.0) * (distance - 1.0) / largest_variance);
+    if (inside <= 0.5 * std::numeric_limits<double>::denorm_min()) return make(0.0, inside, ProbabilityMethod::exact);
+  }
+
+  if (const std::optional<Estimate> series = ball.dims == 2 ? ruben_series<2>(ball) : ruben_series<3>(ball))
+    return make(series->value, series->error, ProbabilityMethod::ruben_series);
+  const Estimate quadrature = ball_quadrature(ball, 0, slack);
+  return make(quadrature.value, quadrature.error, ProbabilityMethod::nested_quadrature);
+}
+
+double ball_probability(const Vector3& mean, const Matrix3& cov, const Vector3& center, double eps) {
+  return ball_probability_estimate(mean, cov, center, eps).probability;
+}
+
+ProbabilityEstimate box_probability_estimate(const Vector3& mean, const Matrix3& cov, const Vector3& center,
+                                             double eps) {
+  check_arguments("box_probability", mean, cov, center, eps);
+  const Vector3 offset = (mean - center) / eps;
+  const bool diagonal = cov(0, 1) == 0.0 && cov(0, 2) == 0.0 && cov(1, 2) == 0.0 && cov(1, 0) == 0.0 &&
+                        cov(2, 0) == 0.0 && cov(2, 1) == 0.0;
+  if (diagonal) {  // independent coordinates: the product of three intervals, exactly
+    if ((cov.diagonal().array() < 0.0).any())
+      throw NumericalError("box_probability: covariance has a negative variance");
+    double probability = 1.0;
+    for (int i = 0; i < 3; ++i) {
+      const double sigma = std::sqrt(cov(i, i)) / eps;
+      if (sigma == 0.0) probability *= std::abs(offset[i]) <= 1.0 ? 1.0 : 0.0;
+      else probability *= normal_interval((-1.0 - offset[i]) / sigma, (1.0 - offset[i]) / sigma);
+    }
+    return make(probability, 0.0, ProbabilityMethod::exact);
+  }
+
+  const PrincipalAxes principal = principal_axes("box_probability", mean, cov, center, eps);
+  // x = d + W z with W = V_r diag(sqrt(lambda_r)) over the r positive variances, ascending:
+  // the largest is innermost, where it is integrated exactly (section 5).
+  Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, 3> whitening(3, 0);
+  for (int i = 0; i < 3; ++i) {
+    if (principal.variance[i] == 0.0) continue;
+    whitening.conservativeResize(Eigen::NoChange, whitening.cols() + 1);
+    whitening.col(whitening.cols() - 1) = principal.axes.col(i) * std::sqrt(principal.variance[i]);
+  }
+  const int rank = static_cast<int>(whitening.cols());
+  if (rank == 0) {
+    const bool inside = (offset.array().abs() <= 1.0).all();
+    return make(inside ? 1.0 : 0.0, 0.0, ProbabilityMethod::exact);
+  }
+  // Faces: W_i z <= 1 - d_i and -W_i z <= 1 + d_i.
+  Eigen::Matrix<double, 6, Eigen::Dynamic, 0, 6, 3> normals(6, rank);
+  normals << whitening, -whitening;
+  Eigen::Matrix<double, 6, 1> levels;
+  levels << (1.0 - offset.array()).matrix(), (1.0 + offset.array()).matrix();
+
+  if (rank == 1) {
+    Polytope<1> segment{normals, levels};
+    return make(innermost_probability(segment, Vector<1>(Vector<1>::Zero())), 0.0, ProbabilityMethod::exact);
+  }
+  const Estimate quadrature = rank == 2 ? polygon_probability(Polytope<2>{normals, levels})
+                                        : polyhedron_probability(Polytope<3>{normals, levels});
+  return make(quadrature.value, quadrature.error, ProbabilityMethod::nested_quadrature);
+}
+
+double box_probability(const Vector3& mean, const Matrix3& cov, const Vector3& center, double eps) {
+  return box_probability_estimate(mean, cov, center, eps).probability;
+}
+
+double region_probability(Region region, const Vector3& mean, const Matrix3& cov, const Vector3& center,
+                          double eps) {
+  return region == Region::box ? box_probability(mean, cov, center, eps)
+                               : ball_probability(mean, cov, center, eps);
+}
+
+double mixture_probability(Region region, std::span<const MixtureComponent> components, const Vector3& center,
+                           double eps) {
+  double health = 0.0;
+  for (const MixtureComponent& component : components) {
+    if (!(component.weight >= 0.0) || !std::isfinite(component.weight))
+      throw std::invalid_argument("mixture_probability: weights must be finite and non-negative");
+    if (component.weight == 0.0) continue;
+    health += component.weight * region_probability(region, component.mean, component.cov, center, eps);
+  }
+  return std::clamp(health, 0.0, 1.0);
+}
+
+}  // namespace copterhealth::health

@@ -1,0 +1,538 @@
+// Ball and box probabilities against references the tests compute themselves by other means:
+// Boost.Math's non-central chi-square and normal distributions (closed forms), Boost's
+// Gauss-Kronrod quadrature over the ball in spherical coordinates (density with S^-1, no
+// eigen-decomposition), a conditional cubature, and seeded Monte Carlo runs.
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include <boost/math/distributions/chi_squared.hpp>
+#include <boost/math/distributions/non_central_chi_squared.hpp>
+#include <boost/math/distributions/normal.hpp>
+#include <boost/math/quadrature/gauss_kronrod.hpp>
+#include <boost/math/quadrature/tanh_sinh.hpp>
+#include <boost/multiprecision/cpp_bin_float.hpp>
+#include <Eigen/Cholesky>
+#include <Eigen/Geometry>
+#include <gtest/gtest.h>
+
+#include "copterhealth/core/error.hpp"
+#include "copterhealth/core/random.hpp"
+#include "copterhealth/health/region_probability.hpp"
+
+namespace copterhealth::health {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+Matrix3 rotation(double yaw, double pitch, double roll) {
+  return (Eigen::AngleAxisd(yaw, Vector3::UnitZ()) * Eigen::AngleAxisd(pitch, Vector3::UnitY()) *
+          Eigen::AngleAxisd(roll, Vector3::UnitX()))
+      .toRotationMatrix();
+}
+
+/// The filter-like covariance of the benchmark: diag(2e-3, 2.5e-3, 1e-3) m^2 with small correlations.
+Matrix3 filter_covariance() {
+  Matrix3 cov;
+  cov << 2e-3, 1e-4, -5e-5, 1e-4, 2.5e-3, 2e-4, -5e-5, 2e-4, 1e-3;
+  return cov;
+}
+
+/// P(||p - c|| <= eps) for p ~ N(m, s2 I_dof) restricted to dof dimensions: Boost's CDF of
+/// the (non-central) chi-square distribution at eps^2 / s2.
+double isotropic_reference(int dof, double s2, double distance_squared, double eps) {
+  const double x = eps * eps / s2;
+  if (distance_squared == 0.0) return boost::math::cdf(boost::math::chi_squared(dof), x);
+  return boost::math::cdf(boost::math::non_central_chi_squared(dof, distance_squared / s2), x);
+}
+
+struct Reference {
+  double value;
+  double error;  // the quadrature's own error estimate
+};
+
+/// P over the unit ball by Boost's adaptive Gauss-Kronrod (61 points) in spherical coordinates
+/// (r, theta, phi) about the centre, integrating the density written with S^-1: independent of
+/// the eigen-decomposition, the series and the nested quadrature under test.
+Reference spherical_cubature(const Vector3& mean, const Matrix3& cov, double eps) {
+  using boost::math::quadrature::gauss_kronrod;
+  const Vector3 d = mean / eps;
+  const Matrix3 information = (cov / (eps * eps)).inverse();
+  const double normaliser = 1.0 / std::sqrt(std::pow(2.0 * kPi, 3) * (cov / (eps * eps)).determinant());
+  constexpr double kTolerance = 1e-14;
+  double worst_inner = 0.0;
+  auto over_phi = [&](double r, double theta) {
+    auto density = [&](double phi) {
+      const Vector3 x(r * std::sin(theta) * std::cos(phi), r * std::sin(theta) * std::sin(phi), r * std::cos(theta));
+      const Vector3 e = x - d;
+      return normaliser * std::exp(-0.5 * e.dot(information * e));
+    };
+    double error = 0.0;
+    const double value = gauss_kronrod<double, 61>::integrate(density, 0.0, 2.0 * kPi, 15, kTolerance, &error);
+    if (value > 0.0) worst_inner = std::max(worst_inner, error / value);
+    return value;
+  };
+  auto over_theta = [&](double r) {
+    double error = 0.0;
+    const double value = gauss_kronrod<double, 61>::integrate(
+        [&](double theta) { return over_phi(r, theta) * std::sin(theta); }, 0.0, kPi, 15, kTolerance, &error);
+    if (value > 0.0) worst_inner = std::max(worst_inner, error / value);
+    return value;
+  };
+  double error = 0.0;
+  const double value = gauss_kronrod<double, 61>::integrate([&](double r) { return r * r * over_theta(r); }, 0.0,
+                                                            1.0, 15, kTolerance, &error);
+  return {value, error + 2.0 * worst_inner * value};
+}
+
+/// P for a diagonal covariance diag(s^2), mean m (units of eps) by a conditional cubature:
+/// Boost's Gauss-Kronrod over y1 and over y2 = h sin(theta) (h = sqrt(1 - y1^2), which makes
+/// the square-root end behaviour analytic), each restricted to +-12 standard deviations about
+/// the mean, and Boost's normal CDF in y3. Axis 3 should carry the smallest variance (the
+/// nested quadrature under test puts that axis outermost, and uses other variables).
+Reference conditional_cubature(const Vector3& mean, const Vector3& sigma) {
+  using boost::math::quadrature::gauss_kronrod;
+  const boost::math::normal standard;
+  auto inner = [&](double half_width) {  // P(|y3| <= half_width)
+    const double hi = (half_width - mean[2]) / sigma[2], lo = (-half_width - mean[2]) / sigma[2];
+    if (lo > 0.0)
+      return boost::math::cdf(boost::math::complement(standard, lo)) -
+             boost::math::cdf(boost::math::complement(standard, hi));
+    return boost::math::cdf(standard, hi) - boost::math::cdf(standard, lo);
+  };
+  auto density = [&](int axis, double y) {
+    const double z = (y - mean[axis]) / sigma[axis];
+    return std::exp(-0.5 * z * z) / (sigma[axis] * std::sqrt(2.0 * kPi));
+  };
+  double worst_inner = 0.0;
+  auto over_y2 = [&](double y1) {
+    const double half = std::sqrt(std::max(0.0, 1.0 - y1 * y1));
+    const double a = std::max(-half, mean[1] - 12.0 * sigma[1]), b = std::min(half, mean[1] + 12.0 * sigma[1]);
+    if (!(a < b)) return 0.0;
+    auto integrand = [&](double theta) {
+      return density(1, half * std::sin(theta)) * inner(half * std::cos(theta)) * half * std::cos(theta);
+    };
+    double error = 0.0;
+    const double value = gauss_kronrod<double, 61>::integrate(integrand, std::asin(a / half), std::asin(b / half),
+                                                              6, 1e-14, &error);
+    if (value > 0.0) worst_inner = std::max(worst_inner, error / value);
+    return value;
+  };
+  const double a = std::max(-1.0, mean[0] - 12.0 * sigma[0]), b = std::min(1.0, mean[0] + 12.0 * sigma[0]);
+  double error = 0.0;
+  const double value = gauss_kronrod<double, 61>::integrate([&](double y1) { return density(0, y1) * over_y2(y1); },
+                                                            a, b, 6, 1e-14, &error);
+  return {value, error + 2.0 * worst_inner * value};
+}
+
+/// Fraction of `samples` draws of N(mean, cov) inside the set, and its standard error.
+template <class Inside>
+std::pair<double, double> monte_carlo(const Vector3& mean, const Matrix3& cov, Inside inside, long samples,
+                                      std::uint64_t seed) {
+  const Matrix3 factor = cov.llt().matrixL();
+  Random random(seed);
+  long hits = 0;
+  for (long i = 0; i < samples; ++i) {
+    const Vector3 z(random.normal(), random.normal(), random.normal());
+    if (inside(Vector3(mean + factor * z))) ++hits;
+  }
+  const double fraction = static_cast<double>(hits) / static_cast<double>(samples);
+  return {fraction, std::sqrt(fraction * (1.0 - fraction) / static_cast<double>(samples))};
+}
+
+// ---------------------------------------------------------------------------------------
+// Ball
+// ---------------------------------------------------------------------------------------
+
+TEST(BallProbability, IsotropicMatchesBoostNoncentralChiSquare) {
+  const Vector3 center(1.0, -2.0, 0.5);
+  const Vector3 direction = Vector3(0.8, 0.5, -0.33).normalized();
+  int compared = 0;
+  for (const double s2 : {1e-4, 1e-3, 1e-2, 0.09, 1.0, 10.0})
+    for (const double offset : {0.0, 0.05, 0.2, 0.3, 0.45, 0.6, 1.0})
+      for (const double eps : {0.1, 0.3}) {
+        const Vector3 mean = center + offset * direction;
+        const double expected = isotropic_reference(3, s2, offset * offset, eps);
+        const double actual = ball_probability(mean, s2 * Matrix3::Identity(), center, eps);
+        EXPECT_NEAR(actual, expected, 1e-12) << "s2=" << s2 << " offset=" << offset << " eps=" << eps;
+        // Relative agreement wherever the probability is a normal double far from 1; 1e-10 is the
+        // accuracy Boost documents for this distribution's tails (and ours is better).
+        if (expected > 1e-290 && expected < 0.5) {
+          EXPECT_NEAR(actual / expected, 1.0, expected > 1e-100 ? 1e-12 : 1e-10)
+              << "s2=" << s2 << " offset=" << offset << " eps=" << eps;
+          ++compared;
+        }
+      }
+  EXPECT_GT(compared, 40);
+}
+
+TEST(BallProbability, RankTwoPlaneMatchesTwoDofNoncentralChiSquare) {
+  // Variance only in the plane spanned by the rotated x and y axes; the mean lies in it.
+  const Matrix3 axes = rotation(0.4, -0.3, 1.1);
+  for (const double s2 : {1e-3, 0.02})
+    for (const double offset : {0.0, 0.1, 0.3}) {
+      const Matrix3 cov = axes * Vector3(s2, s2, 0.0).asDiagonal() * axes.transpose();
+      const Vector3 mean = axes * Vector3(offset, 0.0, 0.0);
+      const ProbabilityEstimate actual = ball_probability_estimate(mean, cov, Vector3::Zero(), 0.3);
+      EXPECT_NEAR(actual.probability, isotropic_reference(2, s2, offset * offset, 0.3), 1e-12);
+    }
+}
+
+TEST(BallProbability, RankOneIsAnInterval) {
+  // p = m + u sigma z: inside the ball iff |m + u sigma z| <= eps, an interval of z.
+  const Vector3 u = Vector3(1.0, 2.0, -2.0) / 3.0;
+  const Vector3 m(0.05, -0.1, 0.02);
+  const double sigma = 0.2;
+  const double b = u.dot(m), c = m.squaredNorm() - 0.09;  // (sigma z)^2 + 2 b sigma z + c <= 0
+  const double root = std::sqrt(b * b - c);
+  const boost::math::normal standard;
+  const double expected = boost::math::cdf(standard, (-b + root) / sigma) - boost::math::cdf(standard, (-b - root) / sigma);
+  EXPECT_NEAR(ball_probability(m, sigma * sigma * u * u.transpose(), Vector3::Zero(), 0.3), expected, 1e-14);
+}
+
+TEST(BallProbability, ZeroCovarianceIsTheIndicator) {
+  const Vector3 center(1.0, 2.0, 3.0);
+  EXPECT_EQ(ball_probability(center + Vector3(0.1, 0.1, 0.1), Matrix3::Zero(), center, 0.3), 1.0);
+  EXPECT_EQ(ball_probability(Vector3(0.0, 0.5, 0.0), Matrix3::Zero(), Vector3::Zero(), 0.5), 1.0);  // boundary
+  EXPECT_EQ(ball_probability(center + Vector3(0.2, 0.2, 0.2), Matrix3::Zero(), center, 0.3), 0.0);
+}
+
+TEST(BallProbability, TinyEigenvalueBehavesAsRankTwo) {
+  // Eigenvalues 1e-300 (relative and absolute) and exactly 0 give the rank-2 answer, never NaN.
+  const Matrix3 axes = rotation(-0.7, 0.2, 0.5);
+  const Vector3 mean = axes * Vector3(0.12, -0.05, 0.0);
+  const double expected = isotropic_reference(2, 4e-3, mean.squaredNorm(), 0.3);
+  for (const double tiny : {0.0, 1e-300, 1e-20}) {
+    const Matrix3 cov = axes * Vector3(4e-3, 4e-3, tiny).asDiagonal() * axes.transpose();
+    const double actual = ball_probability(mean, cov, Vector3::Zero(), 0.3);
+    EXPECT_NEAR(actual, expected, 1e-12) << "tiny eigenvalue " << tiny;
+  }
+  // Diagonal, where the eigenvalue 1e-300 is exact.
+  const Vector3 m(0.1, 0.05, 0.0);
+  EXPECT_NEAR(ball_probability(m, Vector3(4e-3, 4e-3, 1e-300).asDiagonal(), Vector3::Zero(), 0.3),
+              isotropic_reference(2, 4e-3, m.squaredNorm(), 0.3), 1e-13);
+}
+
+TEST(BallProbability, NearlySingularAnisotropicMatchesSphericalCubature) {
+  // Condition numbers 1e3 and 1e5 with the mean off-centre: the quadrature path.
+  const Matrix3 axes = rotation(0.3, 0.9, -0.4);
+  for (const double smallest : {1e-5, 1e-7}) {
+    const Matrix3 cov = axes * Vector3(smallest, 3e-3, 1e-2).asDiagonal() * axes.transpose();
+    const Vector3 mean = axes * Vector3(0.02, 0.1, -0.15);
+    const ProbabilityEstimate actual = ball_probability_estimate(mean, cov, Vector3::Zero(), 0.3);
+    // The spherical cubature cannot resolve the thin direction: compare with the conditional
+    // cubature in principal axes instead (thin axis innermost there).
+    // Principal axes in the order (1e-2, 3e-3, smallest): the thin one innermost.
+    const Vector3 principal_mean = axes.transpose() * mean / 0.3;
+    const Reference expected =
+        conditional_cubature(Vector3(principal_mean[2], principal_mean[1], principal_mean[0]),
+                             Vector3(std::sqrt(1e-2), std::sqrt(3e-3), std::sqrt(smallest)) / 0.3);
+    EXPECT_NEAR(actual.probability, expected.value, std::max(10.0 * expected.error, 1e-13) + actual.error)
+        << "smallest eigenvalue " << smallest << " method " << to_string(actual.method);
+  }
+}
+
+TEST(BallProbability, AnisotropicMatchesSphericalCubature) {
+  struct Case {
+    Vector3 variances;
+    Vector3 mean;
+    double eps;
+  };
+  const std::vector<Case> cases = {
+      {{2e-3, 2.5e-3, 1e-3}, {0.05, -0.02, 0.03}, 0.3},  // the filter-like case of the benchmark
+      {{1e-2, 4e-2, 9e-2}, {0.1, 0.2, -0.1}, 0.3},       // spread comparable to the ball
+      {{5e-3, 2e-2, 2e-1}, {0.3, 0.0, 0.2}, 0.3},        // elongated, mean on the boundary
+      {{1e-3, 1e-3, 4e-2}, {0.0, 0.4, 0.0}, 0.3},        // mean outside
+  };
+  const Matrix3 axes = rotation(1.2, -0.4, 0.25);
+  for (const Case& c : cases) {
+    const Matrix3 cov = axes * c.variances.asDiagonal() * axes.transpose();
+    const ProbabilityEstimate actual = ball_probability_estimate(c.mean, cov, Vector3::Zero(), c.eps);
+    const Reference expected = spherical_cubature(c.mean, cov, c.eps);
+    const double tolerance = std::max(10.0 * expected.error, 2e-14);
+    EXPECT_NEAR(actual.probability, expected.value, tolerance)
+        << "variances " << c.variances.transpose() << " method " << to_string(actual.method);
+    if (expected.value > 1e-6) {
+      EXPECT_NEAR(actual.probability / expected.value, 1.0, 1e-12);
+    }
+  }
+}
+
+TEST(BallProbability, ConcentratedCasesUseTheQuadratureAndMatchTheConditionalCubature) {
+  // Spread 1/50 to 1/200 of eps with the mean near the boundary: Ruben's series would need
+  // thousands of terms, so the nested quadrature runs.
+  struct Case {
+    Vector3 sigma;  // principal standard deviations, in units of eps
+    Vector3 mean;   // in principal axes, in units of eps
+  };
+  const std::vector<Case> cases = {
+      {{0.02, 0.01, 0.005}, {0.98, 0.1, 0.05}},
+      {{0.005, 0.02, 0.004}, {0.3, 0.94, 0.1}},
+      {{0.01, 0.01, 0.003}, {0.6, 0.6, 0.5}},
+  };
+  for (const Case& c : cases) {
+    const double eps = 0.3;
+    const Matrix3 cov = (eps * c.sigma).cwiseProduct(eps * c.sigma).asDiagonal();
+    const ProbabilityEstimate actual = ball_probability_estimate(eps * c.mean, cov, Vector3::Zero(), eps);
+    EXPECT_EQ(actual.method, ProbabilityMethod::nested_quadrature);
+    const Reference expected = conditional_cubature(c.mean, c.sigma);
+    EXPECT_GT(expected.value, 1e-6);
+    EXPECT_NEAR(actual.probability, expected.value, std::max(10.0 * expected.error, 1e-12))
+        << "sigma " << c.sigma.transpose() << " mean " << c.mean.transpose();
+  }
+}
+
+TEST(BallProbability, FarMeanIsTinyAndAccurate) {
+  // P ~ 1e-100: tiny, non-negative and with the closed form's relative accuracy.
+  const double s2 = 1e-3, eps = 0.3;
+  const Vector3 mean(0.97, 0.0, 0.0);
+  const double expected = isotropic_reference(3, s2, mean.squaredNorm(), eps);
+  ASSERT_GT(expected, 1e-101);
+  ASSERT_LT(expected, 1e-99);
+  const double actual = ball_probability(mean, s2 * Matrix3::Identity(), Vector3::Zero(), eps);
+  EXPECT_NEAR(actual / expected, 1.0, 1e-10);
+  // Farther still, anisotropic: non-negative, finite, below the Chernoff-type bound.
+  const Matrix3 cov = Vector3(1e-3, 2e-3, 3e-3).asDiagonal();
+  for (const double distance : {1.5, 3.0, 10.0, 1e3, 1e200}) {
+    const double p = ball_probability(Vector3(distance, 0.0, 0.0), cov, Vector3::Zero(), eps);
+    EXPECT_GE(p, 0.0);
+    EXPECT_LE(p, std::exp(-0.5 * (distance - eps) * (distance - eps) / 3e-3) * 10.0);
+  }
+}
+
+TEST(BallProbability, EpsMuchLargerThanSpreadIsOne) {
+  for (const double eps : {3.0, 30.0, 1e6})
+    EXPECT_NEAR(ball_probability(Vector3(0.05, -0.02, 0.03), filter_covariance(), Vector3::Zero(), eps), 1.0, 1e-15);
+  // Just short of certain: 1 - P = P(chi^2_3 > 36^2 / lambda_max...) is below 1e-15 too.
+  EXPECT_NEAR(ball_probability(Vector3::Zero(), 1e-2 * Matrix3::Identity(), Vector3::Zero(), 1.0), 1.0, 1e-15);
+}
+
+TEST(BallProbability, ScaleInvariantForHugeAndTinyCovariances) {
+  const Matrix3 cov = rotation(0.2, 0.1, -0.3) * Vector3(1e-3, 4e-3, 9e-3).asDiagonal() *
+                      rotation(0.2, 0.1, -0.3).transpose();
+  const Vector3 mean(0.1, -0.2, 0.05), center(0.02, 0.0, -0.01);
+  const double expected = ball_probability(mean, cov, center, 0.3);
+  for (const double scale : {1e-150, 1e-20, 1e20, 1e150}) {
+    const double scaled = ball_probability(scale * mean, scale * scale * cov, scale * center, scale * 0.3);
+    EXPECT_NEAR(scaled, expected, 1e-14 * expected) << "scale " << scale;
+  }
+  // Huge covariance against a small ball: tiny but positive, never NaN.
+  const double p = ball_probability(Vector3::Zero(), 1e300 * Matrix3::Identity(), Vector3::Zero(), 1.0);
+  EXPECT_GE(p, 0.0);
+  EXPECT_LT(p, 1e-200);
+}
+
+TEST(BallProbability, MonteCarloAgreesOnTheFilterCase) {
+  // A wider copy of the filter covariance so that P is near 1/2 and the test is sharp.
+  const Matrix3 cov = 20.0 * filter_covariance();
+  const Vector3 mean(0.05, -0.02, 0.03);
+  const auto [fraction, standard_error] =
+      monte_carlo(mean, cov, [](const Vector3& p) { return p.norm() <= 0.3; }, 10'000'000, 20261214);
+  EXPECT_NEAR(ball_probability(mean, cov, Vector3::Zero(), 0.3), fraction, 5.0 * standard_error);
+}
+
+TEST(BallProbability, TheFilterCaseRunsTheSeries) {
+  const ProbabilityEstimate estimate =
+      ball_probability_estimate(Vector3(0.05, -0.02, 0.03), filter_covariance(), Vector3::Zero(), 0.3);
+  EXPECT_EQ(estimate.method, ProbabilityMethod::ruben_series);
+  EXPECT_LE(estimate.error, 1e-16);
+}
+
+TEST(BallProbability, RefusesBadArguments) {
+  const Vector3 zero = Vector3::Zero();
+  EXPECT_THROW(ball_probability(zero, filter_covariance(), zero, 0.0), std::invalid_argument);
+  EXPECT_THROW(ball_probability(zero, filter_covariance(), zero, std::nan("")), std::invalid_argument);
+  Matrix3 non_finite = filter_covariance();
+  non_finite(1, 1) = std::numeric_limits<double>::infinity();
+  EXPECT_THROW(ball_probability(zero, non_finite, zero, 0.3), std::invalid_argument);
+  EXPECT_THROW(ball_probability(zero, Vector3(1e-3, -1e-3, 1e-3).asDiagonal(), zero, 0.3), NumericalError);
+}
+
+// ---------------------------------------------------------------------------------------
+// Box
+// ---------------------------------------------------------------------------------------
+
+/// P(|p_i - c_i| <= eps) for one coordinate, in 50-digit arithmetic.
+double interval_reference(double mean, double sigma, double eps) {
+  using Float = boost::multiprecision::cpp_bin_float_50;
+  const Float root2 = boost::multiprecision::sqrt(Float(2));
+  // Reflected so that the interval lies right of the mean's mirror image when it can: erfc is
+  // then taken of positive arguments, where 50 digits do not cancel.
+  const Float offset = mean > 0.0 ? Float(mean) : Float(-mean);
+  const Float lo = (Float(-eps) - offset) / (Float(sigma) * root2), hi = (Float(eps) - offset) / (Float(sigma) * root2);
+  return static_cast<double>((boost::multiprecision::erfc(-hi) - boost::multiprecision::erfc(-lo)) / 2);
+}
+
+TEST(BoxProbability, DiagonalIsTheProductOfIntervals) {
+  for (const Vector3& mean : {Vector3(0.0, 0.0, 0.0), Vector3(0.05, -0.02, 0.03), Vector3(0.5, 0.1, -0.2),
+                              Vector3(1.0, 0.0, 0.0)}) {
+    const Vector3 sigma(0.045, 0.05, 0.032);
+    const double expected = interval_reference(mean[0], sigma[0], 0.3) * interval_reference(mean[1], sigma[1], 0.3) *
+                            interval_reference(mean[2], sigma[2], 0.3);
+    const ProbabilityEstimate actual =
+        box_probability_estimate(mean, sigma.cwiseProduct(sigma).asDiagonal(), Vector3::Zero(), 0.3);
+    EXPECT_EQ(actual.method, ProbabilityMethod::exact);
+    EXPECT_NEAR(actual.probability / expected, 1.0, 1e-14) << mean.transpose();  // tails down to 1e-55
+  }
+}
+
+TEST(BoxProbability, CorrelatedMethodReproducesTheDiagonalProduct) {
+  // An off-diagonal entry of 1e-300 sends a diagonal covariance through the quadrature.
+  for (const Vector3& mean : {Vector3(0.05, -0.02, 0.03), Vector3(0.25, 0.1, -0.2), Vector3(0.45, 0.0, 0.0)}) {
+    const Vector3 sigma(0.045, 0.05, 0.032);
+    Matrix3 cov = sigma.cwiseProduct(sigma).asDiagonal();
+    cov(0, 1) = cov(1, 0) = 1e-300;
+    const double expected = interval_reference(mean[0], sigma[0], 0.3) * interval_reference(mean[1], sigma[1], 0.3) *
+                            interval_reference(mean[2], sigma[2], 0.3);
+    const ProbabilityEstimate actual = box_probability_estimate(mean, cov, Vector3::Zero(), 0.3);
+    EXPECT_EQ(actual.method, ProbabilityMethod::nested_quadrature);
+    EXPECT_NEAR(actual.probability / expected, 1.0, 1e-12) << mean.transpose();
+  }
+}
+
+TEST(BoxProbability, RankOneAlongADiagonalIsAnInterval) {
+  const Vector3 u = Vector3(1.0, 1.0, 0.0).normalized();
+  const Vector3 mean(0.1, -0.05, 0.2);
+  const double sigma = 0.4;
+  // |mean_i + u_i sigma z| <= eps for i = x, y (z holds since |0.2| <= 0.3).
+  double lo = -std::numeric_limits<double>::infinity(), hi = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < 2; ++i) {
+    lo = std::max(lo, (-0.3 - mean[i]) / (u[i] * sigma));
+    hi = std::min(hi, (0.3 - mean[i]) / (u[i] * sigma));
+  }
+  const boost::math::normal standard;
+  const double expected = boost::math::cdf(standard, hi) - boost::math::cdf(standard, lo);
+  EXPECT_NEAR(box_probability(mean, sigma * sigma * u * u.transpose(), Vector3::Zero(), 0.3), expected, 1e-14);
+}
+
+TEST(BoxProbability, RankTwoMatchesMonteCarlo) {
+  const Matrix3 axes = rotation(0.6, 0.3, -0.2);
+  const Matrix3 cov = axes * Vector3(0.0, 0.02, 0.05).asDiagonal() * axes.transpose();
+  const Vector3 mean(0.05, 0.1, -0.1);
+  const Matrix3 factor = axes * Vector3(0.0, std::sqrt(0.02), std::sqrt(0.05)).asDiagonal();
+  Random random(7);
+  long hits = 0;
+  const long samples = 4'000'000;
+  for (long i = 0; i < samples; ++i) {
+    const Vector3 p = mean + factor * Vector3(random.normal(), random.normal(), random.normal());
+    if (p.cwiseAbs().maxCoeff() <= 0.3) ++hits;
+  }
+  const double fraction = static_cast<double>(hits) / samples;
+  EXPECT_NEAR(box_probability(mean, cov, Vector3::Zero(), 0.3), fraction,
+              5.0 * std::sqrt(fraction * (1.0 - fraction) / samples));
+}
+
+TEST(BoxProbability, CorrelatedMatchesMonteCarlo) {
+  const Matrix3 cov = 20.0 * filter_covariance() + 0.02 * Matrix3::Constant(1.0);
+  const Vector3 mean(0.05, -0.02, 0.03);
+  const auto [fraction, standard_error] =
+      monte_carlo(mean, cov, [](const Vector3& p) { return p.cwiseAbs().maxCoeff() <= 0.3; }, 10'000'000, 4242);
+  EXPECT_NEAR(box_probability(mean, cov, Vector3::Zero(), 0.3), fraction, 5.0 * standard_error);
+}
+
+TEST(BoxProbability, CorrelatedMatchesConditionalCubature) {
+  // Independent reference: Boost Gauss-Kronrod over x1 and x2 with the exact conditional
+  // normal probability of x3 (Cholesky order), in the original coordinates.
+  using boost::math::quadrature::gauss_kronrod;
+  const Matrix3 cov = filter_covariance() * 10.0 + Matrix3::Constant(4e-3);
+  const Vector3 mean(0.1, -0.05, 0.02);
+  const Matrix3 L = cov.llt().matrixL();
+  const boost::math::normal standard;
+  auto interval = [&](double lo, double hi) {
+    if (lo > 0.0)
+      return boost::math::cdf(boost::math::complement(standard, lo)) -
+             boost::math::cdf(boost::math::complement(standard, hi));
+    return boost::math::cdf(standard, hi) - boost::math::cdf(standard, lo);
+  };
+  auto phi = [](double z) { return std::exp(-0.5 * z * z) / std::sqrt(2.0 * kPi); };
+  auto over_z2 = [&](double z1) {
+    const double base2 = mean[1] + L(1, 0) * z1;
+    return gauss_kronrod<double, 61>::integrate(
+        [&](double z2) {
+          const double base3 = mean[2] + L(2, 0) * z1 + L(2, 1) * z2;
+          return phi(z2) * interval((-0.3 - base3) / L(2, 2), (0.3 - base3) / L(2, 2));
+        },
+        (-0.3 - base2) / L(1, 1), (0.3 - base2) / L(1, 1), 15, 1e-15);
+  };
+  double error = 0.0;
+  const double expected = gauss_kronrod<double, 61>::integrate([&](double z1) { return phi(z1) * over_z2(z1); },
+                                                               (-0.3 - mean[0]) / L(0, 0), (0.3 - mean[0]) / L(0, 0),
+                                                               15, 1e-15, &error);
+  EXPECT_NEAR(box_probability(mean, cov, Vector3::Zero(), 0.3), expected, std::max(10.0 * error, 1e-13));
+}
+
+TEST(BoxProbability, ZeroCovarianceAndFarMean) {
+  EXPECT_EQ(box_probability(Vector3(0.29, -0.29, 0.3), Matrix3::Zero(), Vector3::Zero(), 0.3), 1.0);
+  EXPECT_EQ(box_probability(Vector3(0.29, -0.31, 0.0), Matrix3::Zero(), Vector3::Zero(), 0.3), 0.0);
+  const Matrix3 cov = filter_covariance();
+  for (const double distance : {1.0, 2.0, 1e3}) {
+    const double p = box_probability(Vector3(distance, 0.1, 0.0), cov, Vector3::Zero(), 0.3);
+    EXPECT_GE(p, 0.0);
+    EXPECT_LE(p, std::erfc((distance - 0.3) / std::sqrt(2.0 * 2.6e-3)));
+  }
+}
+
+// ---------------------------------------------------------------------------------------
+// Properties, mixtures, names
+// ---------------------------------------------------------------------------------------
+
+TEST(HealthDegreeProperties, ProbabilitiesLieInTheUnitIntervalAndTheBallIsInsideTheBox) {
+  Random random(99);
+  for (int trial = 0; trial < 300; ++trial) {
+    const Matrix3 axes = rotation(6.0 * random.uniform(), 3.0 * random.uniform(), 6.0 * random.uniform());
+    Vector3 variances;
+    for (int i = 0; i < 3; ++i) variances[i] = std::pow(10.0, -8.0 + 7.0 * random.uniform());
+    if (trial % 7 == 0) variances[trial % 3] = 0.0;
+    const Matrix3 cov = axes * variances.asDiagonal() * axes.transpose();
+    const Vector3 mean = 0.6 * Vector3(random.normal(), random.normal(), random.normal());
+    const double ball = ball_probability(mean, cov, Vector3::Zero(), 0.3);
+    const double box = box_probability(mean, cov, Vector3::Zero(), 0.3);
+    ASSERT_TRUE(ball >= 0.0 && ball <= 1.0) << "trial " << trial << ": " << ball;
+    ASSERT_TRUE(box >= 0.0 && box <= 1.0) << "trial " << trial << ": " << box;
+    // The ball is inscribed in the box.
+    EXPECT_LE(ball, box * (1.0 + 1e-12) + 1e-300) << "trial " << trial;
+  }
+}
+
+TEST(MixtureProbability, IsTheWeightedSumOfTheComponents) {
+  const Vector3 center(0.0, 0.0, 1.0);
+  const std::vector<MixtureComponent> components = {
+      {0.7, center + Vector3(0.05, 0.0, 0.0), 1e-3 * Matrix3::Identity()},
+      {0.2, center + Vector3(0.0, 0.3, 0.0), 4e-3 * Matrix3::Identity()},
+      {0.1, center + Vector3(0.0, 0.0, -0.8), 1e-2 * Matrix3::Identity()},
+  };
+  double expected = 0.0;
+  for (const MixtureComponent& c : components)
+    expected += c.weight * isotropic_reference(3, c.cov(0, 0), (c.mean - center).squaredNorm(), 0.3);
+  EXPECT_NEAR(mixture_probability(Region::ball, components, center, 0.3), expected, 1e-13);
+  // Box: the product of Boost's 50-digit intervals per component.
+  double expected_box = 0.0;
+  for (const MixtureComponent& c : components) {
+    double product = 1.0;
+    for (int i = 0; i < 3; ++i) product *= interval_reference(c.mean[i] - center[i], std::sqrt(c.cov(i, i)), 0.3);
+    expected_box += c.weight * product;
+  }
+  EXPECT_NEAR(mixture_probability(Region::box, components, center, 0.3), expected_box, 1e-14);
+  EXPECT_EQ(mixture_probability(Region::ball, std::vector<MixtureComponent>{}, center, 0.3), 0.0);
+}
+
+TEST(MixtureProbability, RefusesNegativeOrNonFiniteWeights) {
+  std::vector<MixtureComponent> components = {{-0.1, Vector3::Zero(), 1e-3 * Matrix3::Identity()}};
+  EXPECT_THROW(mixture_probability(Region::ball, components, Vector3::Zero(), 0.3), std::invalid_argument);
+  components[0].weight = std::nan("");
+  EXPECT_THROW(mixture_probability(Region::ball, components, Vector3::Zero(), 0.3), std::invalid_argument);
+}
+
+TEST(MixtureProbability, RegionNamesRoundTrip) {
+  for (const Region region : {Region::ball, Region::box}) {
+    Region parsed = region == Region::ball ? Region::box : Region::ball;
+    EXPECT_TRUE(parse(to_string(region), parsed));
+    EXPECT_EQ(parsed, region);
+  }
+  Region unchanged = Region::box;
+  EXPECT_FALSE(parse("polyhedron", unchanged));
+  EXPECT_EQ(unchanged, Region::box);
+}
+
+}  // namespace
+}  // namespace copterhealth::health
