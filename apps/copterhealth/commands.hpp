@@ -14,5 +14,6 @@ using Action = std::function<int()>;
 void add_scenario_command(CLI::App& app, Action& action);
 void add_simulate_command(CLI::App& app, Action& action);
 void add_health_degree_command(CLI::App& app, Action& action);
+void add_imm_command(CLI::App& app, Action& action);
 
 }  // namespace copterhealth::cli

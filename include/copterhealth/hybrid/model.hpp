@@ -14,11 +14,34 @@
 // measurement the same size in every mode, so fixed-size types suffice and no cycle allocates.
 #pragma once
 
+#include <array>
+#include <cassert>
 #include <concepts>
+#include <type_traits>
+#include <vector>
 
 #include "copterhealth/core/types.hpp"
 
 namespace copterhealth::hybrid {
+
+/// One T per mode: a std::array when the mode count is fixed (no allocation, ever), a
+/// std::vector when it is Eigen::Dynamic (sized once, at construction).
+template <class T, int ModeCount>
+using PerMode = std::conditional_t<ModeCount == Eigen::Dynamic, std::vector<T>,
+                                   std::array<T, static_cast<std::size_t>(ModeCount)>>;
+
+/// A PerMode holding `count` copies of `value` (`count` must equal ModeCount when it is fixed).
+template <int ModeCount, class T>
+PerMode<T, ModeCount> per_mode_filled([[maybe_unused]] int count, const T& value) {
+  if constexpr (ModeCount == Eigen::Dynamic) {
+    return PerMode<T, ModeCount>(static_cast<std::size_t>(count), value);
+  } else {
+    assert(count == ModeCount);
+    PerMode<T, ModeCount> storage;
+    storage.fill(value);
+    return storage;
+  }
+}
 
 /// The observation of one mode: y = H x + v, v ~ N(0, R).
 template <int N, int M>

@@ -1,0 +1,277 @@
+// The mode-matched extended Kalman filter: Table 2 step 2 (predict, residual, gain, update)
+// and the likelihood of Table 2 step 3.1, for one mode j of any HybridModel.
+//
+// Notation (Table 2):  x0, P0   the estimate the cycle starts from (mixed, in the IMM)
+//                      A_j      df_j/dx at (x0, u)
+//                      r_j, S_j residual and its covariance
+//                      K_j      gain
+// The free functions are what the IMM runs per mode; Ekf<Model> is the single-mode filter
+// (the paper's SCS baseline, Fig. 8 and 12).
+//
+// Rows of y that are not used in a step (no reading: NaN; or suspect, by the observation
+// policy) are masked, not removed: the H row is zeroed, the R row and column are replaced by
+// a unit diagonal and the residual by 0. S then has an identity block on those rows, which
+// adds nothing to r^T S^-1 r nor to log det S, the gain gets zero columns there, and only the
+// 2 pi constant needs the count of rows used. So the sizes never change and a fixed-size
+// model never allocates.
+#pragma once
+
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <string_view>
+
+#include <Eigen/Cholesky>
+
+#include "copterhealth/hybrid/model.hpp"
+#include "copterhealth/hybrid/options.hpp"
+
+namespace copterhealth::hybrid {
+
+/// Outcome of a filter step. Numerical failure is a value, never an exception or an assert:
+/// the caller (the IMM, a CLI verb) decides what it means. On failure the estimate is left
+/// at its prediction (no update applied).
+enum class FilterStatus {
+  ok,
+  not_positive_definite,  // the Cholesky factorisation of an innovation covariance S failed
+  non_finite,             // the likelihood came out NaN or infinite (NaN/Inf in x, P or y)
+};
+
+inline std::string_view to_string(FilterStatus status) {
+  switch (status) {
+    case FilterStatus::ok: return "ok";
+    case FilterStatus::not_positive_definite: return "innovation covariance not positive definite";
+    case FilterStatus::non_finite: return "non-finite likelihood";
+  }
+  return "?";
+}
+
+/// What a measurement update reports besides the new estimate.
+struct UpdateReport {
+  FilterStatus status = FilterStatus::ok;
+  /// log N(r; 0, S) (Table 2 step 3.1) over the likelihood's rows; -inf on failure.
+  double log_likelihood = 0.0;
+  int update_rows = 0;      // rows of y that moved the state
+  int likelihood_rows = 0;  // rows of y scored by the likelihood (m_used of its 2 pi constant)
+};
+
+/// An angle [rad] wrapped into (-pi, pi].
+inline double wrap_to_pi(double angle) {
+  const double wrapped = std::remainder(angle, 2.0 * std::numbers::pi);  // in [-pi, pi]
+  return wrapped <= -std::numbers::pi ? wrapped + 2.0 * std::numbers::pi : wrapped;
+}
+
+namespace detail {
+
+/// a * b, evaluated. With fixed sizes (the hot path) this is Eigen's coefficient-based product:
+/// for a 12 x 12 product Eigen's default choice, its blocked GEMM kernel with operand packing,
+/// costs about 1.7x as much. With Dynamic sizes Eigen's own choice is kept.
+template <class A, class B>
+auto product(const Eigen::MatrixBase<A>& a, const Eigen::MatrixBase<B>& b) {
+  using Result = Eigen::Matrix<double, A::RowsAtCompileTime, B::ColsAtCompileTime>;
+  if constexpr (A::RowsAtCompileTime != Eigen::Dynamic && A::ColsAtCompileTime != Eigen::Dynamic &&
+                B::ColsAtCompileTime != Eigen::Dynamic)
+    return Result(a.lazyProduct(b));
+  else
+    return Result(a * b);
+}
+
+/// The observation restricted to the rows `used` by masking (see the file comment), with the
+/// anomaly variance V added on the rows `inflated`.
+template <int N, int M>
+struct MaskedInnovation {
+  Matrix<M, N> H;
+  Covariance<M> R;
+  Vector<M> residual;
+  int rows = 0;
+};
+
+template <int N, int M>
+void mask_innovation(const Observation<N, M>& observation, const Vector<M>& residual,
+                     const RowMask<M>& used, const RowMask<M>& inflated, MaskedInnovation<N, M>& out) {
+  const Eigen::Index m = residual.size();
+  out.H = observation.H;
+  out.R = observation.R;
+  out.residual = residual;
+  out.rows = 0;
+  for (Eigen::Index i = 0; i < m; ++i) {
+    if (used[i]) {
+      ++out.rows;
+      if (inflated[i]) out.R(i, i) += observation.anomaly_variance[i];
+      continue;
+    }
+    out.H.row(i).setZero();
+    out.R.row(i).setZero();
+    out.R.col(i).setZero();
+    out.R(i, i) = 1.0;
+    out.residual[i] = 0.0;
+  }
+}
+
+/// log N(r; 0, S) = -0.5 (r^T S^-1 r + log det S + rows log 2 pi) from S = L L^T:
+/// r^T S^-1 r = |L^-1 r|^2 and log det S = 2 sum log L_ii. Masked rows have L_ii = 1, r_i = 0.
+template <int M>
+double gaussian_log_density(const Eigen::LLT<Covariance<M>>& S_factor, const Vector<M>& residual,
+                            int rows) {
+  const Vector<M> whitened = S_factor.matrixL().solve(residual);
+  const double log_det = 2.0 * S_factor.matrixLLT().diagonal().array().log().sum();
+  return -0.5 * (whitened.squaredNorm() + log_det + rows * std::log(2.0 * std::numbers::pi));
+}
+
+}  // namespace detail
+
+/// Table 2 steps 2.1-2.2, in place: x = f_j(x0, u), P = A_j P0 A_j^T + Q_j with A_j = df_j/dx at
+/// (x0, u). (Q_j is the model's Gamma_w Q_j Gamma_w^T.)
+template <HybridModel Model>
+void ekf_predict(const Model& model, int mode, const typename Model::Input& u,
+                 typename Model::State& x, Covariance<Model::kStateDim>& P) {
+  // The Jacobian is taken at x0, before x is overwritten.
+  const auto& A = model.transition_jacobian(mode, x, u);
+  P = detail::product(detail::product(A, P), A.transpose()) + model.process_noise(mode);
+  x = model.transition(mode, x, u);
+}
+
+/// Table 2 steps 2.3-2.7 and 3.1, in place, under an observation policy (options.hpp):
+///   residual  r = y - H x, angular rows wrapped into (-pi, pi]          (step 2.3)
+///   S = H P H^T + R, factored once as L L^T                             (step 2.4)
+///   K = P H^T S^-1                                                       (step 2.5)
+///   x = x + K r                                                          (step 2.6)
+///   P = (I - K H) P (I - K H)^T + K R K^T, symmetrised                   (step 2.7, Joseph form:
+///       equal to P - K S K^T for this K, but stays symmetric PSD under rounding)
+///   log L = log N(r; 0, S)                                               (step 3.1)
+/// NaN entries of y are "no reading this step": that row leaves the update and the likelihood
+/// whatever the policy. Rows marked suspect for this mode are treated per policy:
+///   drop     removed from the update and the likelihood (paper eq. 9-10);
+///   inflate  kept, with R + V, in both;
+///   discard  removed from the update; the likelihood keeps every row with a reading, using
+///            S + diag(V on the suspect rows) (so it equals the inflate likelihood).
+template <HybridModel Model>
+UpdateReport ekf_update(const Model& model, int mode, ObservationPolicy policy,
+                        const typename Model::Measurement& y, typename Model::State& x,
+                        Covariance<Model::kStateDim>& P) {
+  constexpr int N = Model::kStateDim;
+  constexpr int M = Model::kMeasurementDim;
+  const auto& observation = model.observation(mode);
+  const Eigen::Index m = y.size();
+
+  RowMask<M> has_reading(m);
+  Vector<M> residual = y - observation.H * x;
+  for (Eigen::Index i = 0; i < m; ++i) {
+    has_reading[i] = !std::isnan(y[i]);
+    if (has_reading[i] && observation.angular[i]) residual[i] = wrap_to_pi(residual[i]);
+  }
+  const RowMask<M> suspect_reading = has_reading && observation.suspect;
+  const RowMask<M> no_rows = RowMask<M>::Constant(m, false);
+
+  detail::MaskedInnovation<N, M> update;
+  if (policy == ObservationPolicy::inflate)
+    detail::mask_innovation(observation, residual, has_reading, suspect_reading, update);
+  else
+    detail::mask_innovation<N, M>(observation, residual, has_reading && !observation.suspect, no_rows,
+                                  update);
+
+  const Matrix<M, N> HP = detail::product(update.H, P);
+  const Eigen::LLT<Covariance<M>> S_factor(detail::product(HP, update.H.transpose()) + update.R);
+  UpdateReport report;
+  report.update_rows = update.rows;
+  report.log_likelihood = -std::numeric_limits<double>::infinity();
+  if (S_factor.info() != Eigen::Success) {
+    report.status = FilterStatus::not_positive_definite;
+    return report;
+  }
+
+  if (policy == ObservationPolicy::discard && suspect_reading.any()) {
+    // The likelihood lives in the full measurement space (every row with a reading), the
+    // suspect rows scored with S + V: a second factorisation.
+    detail::MaskedInnovation<N, M> full;
+    detail::mask_innovation(observation, residual, has_reading, suspect_reading, full);
+    const Eigen::LLT<Covariance<M>> S_full_factor(
+        detail::product(detail::product(full.H, P), full.H.transpose()) + full.R);
+    if (S_full_factor.info() != Eigen::Success) {
+      report.status = FilterStatus::not_positive_definite;
+      return report;
+    }
+    report.likelihood_rows = full.rows;
+    report.log_likelihood = detail::gaussian_log_density(S_full_factor, full.residual, full.rows);
+  } else {
+    report.likelihood_rows = update.rows;
+    report.log_likelihood = detail::gaussian_log_density(S_factor, update.residual, update.rows);
+  }
+  if (!std::isfinite(report.log_likelihood)) {
+    report.status = FilterStatus::non_finite;
+    report.log_likelihood = -std::numeric_limits<double>::infinity();
+    return report;
+  }
+
+  // K^T = S^-1 H P, since S and P are symmetric: one solve with the factor already computed.
+  const Matrix<N, M> K = S_factor.solve(HP).transpose();
+  x += K * update.residual;
+  const Matrix<N, N> I_KH = Matrix<N, N>::Identity(P.rows(), P.cols()) - detail::product(K, update.H);
+  const Covariance<N> P_joseph = detail::product(detail::product(I_KH, P), I_KH.transpose()) +
+                                 detail::product(detail::product(K, update.R), K.transpose());
+  P = 0.5 * (P_joseph + P_joseph.transpose());
+  return report;
+}
+
+/// One full mode-matched cycle (Table 2 steps 2.1-2.7 and 3.1): predict with u(k), update with
+/// y(k). On entry (x, P) is the estimate the cycle starts from (x0_j, P0_j); on exit the
+/// posterior (x_j(k|k), P_j(k|k)), or the prediction if the update failed.
+template <HybridModel Model>
+UpdateReport ekf_cycle(const Model& model, int mode, ObservationPolicy policy,
+                       const typename Model::Input& u, const typename Model::Measurement& y,
+                       typename Model::State& x, Covariance<Model::kStateDim>& P) {
+  ekf_predict(model, mode, u, x, P);
+  return ekf_update(model, mode, policy, y, x, P);
+}
+
+/// The single-mode EKF: the paper's SCS baseline, which assumes one mode (normally the healthy
+/// one, 0) throughout. The filter owns a copy of its model.
+template <HybridModel Model>
+class Ekf {
+ public:
+  using State = typename Model::State;
+  using Input = typename Model::Input;
+  using Measurement = typename Model::Measurement;
+  using StateCovariance = Covariance<Model::kStateDim>;
+
+  explicit Ekf(Model model, int mode = 0, ObservationPolicy policy = ObservationPolicy::drop)
+      : model_(std::move(model)),
+        mode_(mode),
+        policy_(policy),
+        x_(State::Zero(model_.state_dim())),
+        P_(StateCovariance::Identity(model_.state_dim(), model_.state_dim())) {}
+
+  /// Start from x(0) with covariance P(0).
+  void reset(const State& x0, const StateCovariance& P0) {
+    x_ = x0;
+    P_ = P0;
+    log_likelihood_ = 0.0;
+    status_ = FilterStatus::ok;
+  }
+
+  /// One cycle: predict with u(k), update with y(k). Returns the status (also status()).
+  FilterStatus step(const Input& u, const Measurement& y) {
+    const UpdateReport report = ekf_cycle(model_, mode_, policy_, u, y, x_, P_);
+    log_likelihood_ = report.log_likelihood;
+    status_ = report.status;
+    return status_;
+  }
+
+  const State& mean() const { return x_; }
+  const StateCovariance& covariance() const { return P_; }
+  /// log N(r; 0, S) of the last step.
+  double log_likelihood() const { return log_likelihood_; }
+  FilterStatus status() const { return status_; }
+  const Model& model() const { return model_; }
+
+ private:
+  Model model_;
+  int mode_;
+  ObservationPolicy policy_;
+  State x_;
+  StateCovariance P_;
+  double log_likelihood_ = 0.0;
+  FilterStatus status_ = FilterStatus::ok;
+};
+
+}  // namespace copterhealth::hybrid

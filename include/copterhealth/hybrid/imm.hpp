@@ -1,0 +1,280 @@
+// The interacting multiple model estimator: the classic IMM of Table 2 and the modified IMM of
+// Table 3 (Remark 6), one class switched by ImmOptions (options.hpp):
+//   covariance = mixed                 Table 2 step 1.4 (classic)
+//   covariance = own | mixed_no_spread Table 3 step 1.4, the two readings of its misprint
+//   transition_update = relabel        Table 3 step 5, Pi(k) = Theta Pi(k-1) Theta
+// With covariance = mixed and transition_update = none the code path is Table 2 exactly.
+//
+// Notation (Table 2; modes are 0-based here, 1-based in the paper):
+//   mu_i(k-1)    mode probabilities after the previous cycle      log_mu_
+//   mu_j(k|k-1)  predicted mode probabilities                      log_predicted_
+//   mu_ij(k-1)   mixing probabilities P{q_i(k-1) | q_j(k), Y^k-1}  mixing_(i, j)
+//   x0_j, P0_j   the estimate mode j's filter starts from          mixed_x_, mixed_P_
+//   x_j, P_j     mode j's posterior                                x_, P_
+//   L_j          mode j's likelihood                               log_likelihood_
+//   x, P         the fused estimate                                fused_x_, fused_P_
+//
+// Mode probabilities are kept as logarithms: the likelihoods of the 12-row multicopter
+// measurement differ by hundreds of nats between modes, and their exponentials underflow.
+// Every sum of probabilities is a log-sum-exp; no division by a predicted probability that is
+// zero ever happens. Each posterior mode probability is floored at kModeProbabilityFloor, so a
+// mode the data have ruled out can come back when they favour it again, even when the Markov
+// chain gives it no inflow (a zero column of Pi, or a chain near the identity).
+#pragma once
+
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+#include <utility>
+
+#include "copterhealth/hybrid/ekf.hpp"
+#include "copterhealth/hybrid/model.hpp"
+#include "copterhealth/hybrid/options.hpp"
+
+namespace copterhealth::hybrid {
+
+/// Lower bound on every posterior mode probability (Table 2 step 3.2). It is far below any
+/// probability that matters (the recognition threshold is 0.9, the paper's smallest transition
+/// probability 0.01) and still a normal double, so exp(log mu) never flushes to zero. A mode at
+/// the floor comes back after about -log(1e-300) = 691 nats of evidence in its favour.
+inline constexpr double kModeProbabilityFloor = 1e-300;
+
+namespace detail {
+
+/// log(sum_i exp(v_i)), exact for entries of very different size; -inf when all are -inf.
+template <class Derived>
+double log_sum_exp(const Eigen::DenseBase<Derived>& values) {
+  const double largest = values.maxCoeff();
+  if (largest == -std::numeric_limits<double>::infinity()) return largest;
+  return largest + std::log((values.derived().array() - largest).exp().sum());
+}
+
+}  // namespace detail
+
+template <HybridModel Model>
+class Imm {
+ public:
+  static constexpr int kStateDim = Model::kStateDim;
+  static constexpr int kModeCount = Model::kModeCount;
+  using State = typename Model::State;
+  using Input = typename Model::Input;
+  using Measurement = typename Model::Measurement;
+  using StateCovariance = Covariance<kStateDim>;
+  using ModeVector = Vector<kModeCount>;
+  using TransitionMatrix = Matrix<kModeCount, kModeCount>;
+
+  /// `transition` is Pi(0): transition(i, j) = P{q(k) = j | q(k-1) = i}, rows summing to 1.
+  /// `initial_mode_probabilities` is mu(0), non-negative; it is normalised here. Every mode's
+  /// filter starts from (x0, P0). Throws std::invalid_argument on sizes that do not match the
+  /// model or on a Pi or mu(0) that is not a probability distribution (a programmer error: the
+  /// file readers refuse such input with a message naming the field).
+  Imm(Model model, const ImmOptions& options, const TransitionMatrix& transition,
+      const ModeVector& initial_mode_probabilities, const State& x0, const StateCovariance& P0)
+      : model_(std::move(model)),
+        options_(options),
+        mode_count_(model_.mode_count()),
+        transition_(transition),
+        log_transition_(transition.array().log().matrix()),
+        x_(per_mode_filled<kModeCount>(mode_count_, x0)),
+        P_(per_mode_filled<kModeCount>(mode_count_, P0)),
+        mixed_x_(x_),
+        mixed_P_(P_),
+        fused_x_(x0),
+        fused_P_(P0) {
+    check_arguments(initial_mode_probabilities, x0, P0);
+    mu_ = initial_mode_probabilities / initial_mode_probabilities.sum();
+    log_mu_ = mu_.array().log().matrix();
+    log_predicted_ = log_mu_;
+    log_likelihood_ = ModeVector::Zero(mode_count_);
+    mixing_ = TransitionMatrix::Zero(mode_count_, mode_count_);
+    // Table 3 step 5.1 needs q(k-1) before any mode has been recognised: the mode that mu(0)
+    // makes most likely.
+    mu_.maxCoeff(&last_recognised_mode_);
+  }
+
+  /// One cycle k, in the order of Table 2 (and Table 3): interaction with mu(k-1) and Pi(k-1);
+  /// mode-matched prediction with u(k) and update with y(k); mode probabilities; fusion; mode
+  /// recognition; transition-matrix update (Table 3 step 5, if enabled). A NaN entry of y is
+  /// "no reading this step". Returns the status (also status()): not ok if some mode's filter
+  /// failed numerically; that mode then keeps its prediction and gets likelihood zero.
+  FilterStatus step(const Input& u, const Measurement& y) {
+    interact();
+    filter(u, y);
+    update_mode_probabilities();
+    fuse();
+    recognise_mode();
+    if (options_.transition_update == TransitionUpdate::relabel) update_transition_matrix();
+    return status_;
+  }
+
+  /// mu_j(k), Table 2 step 3.2: summing to 1; after a step none is below kModeProbabilityFloor
+  /// (up to rounding). Before the first step, mu(0) normalised.
+  const ModeVector& mode_probabilities() const { return mu_; }
+  /// log mu_j(k): the values the filter computes with; mode_probabilities() is their exp.
+  const ModeVector& log_mode_probabilities() const { return log_mu_; }
+  /// Table 2 step 3.3: argmax_j mu_j(k) if that probability reaches mu_T, else -1 (0-based).
+  int recognised_mode() const { return recognised_mode_; }
+  /// Table 2 step 4.1: x(k|k) = sum_j mu_j(k) x_j(k|k).
+  const State& mean() const { return fused_x_; }
+  /// Table 2 step 4.2: P(k|k) = sum_j mu_j(k) [P_j + (x - x_j)(x - x_j)^T] (with the spread).
+  const StateCovariance& covariance() const { return fused_P_; }
+  /// x_j(k|k), P_j(k|k): mode j's posterior (Table 2 steps 2.6-2.7).
+  const State& mode_mean(int mode) const { return x_[index(mode)]; }
+  const StateCovariance& mode_covariance(int mode) const { return P_[index(mode)]; }
+  /// log L_j(k), Table 2 step 3.1 (-inf if mode j's update failed).
+  double mode_log_likelihood(int mode) const { return log_likelihood_[mode]; }
+  /// Pi(k), the matrix the next cycle mixes with (changes only under TransitionUpdate::relabel).
+  const TransitionMatrix& transition() const { return transition_; }
+  FilterStatus status() const { return status_; }
+  const ImmOptions& options() const { return options_; }
+  const Model& model() const { return model_; }
+  int mode_count() const { return mode_count_; }
+
+ private:
+  static std::size_t index(int mode) { return static_cast<std::size_t>(mode); }
+
+  void check_arguments(const ModeVector& mu0, const State& x0, const StateCovariance& P0) const {
+    const int n = model_.state_dim();
+    const int r = mode_count_;
+    auto refuse = [](const std::string& message) { throw std::invalid_argument("Imm: " + message); };
+    if (transition_.rows() != r || transition_.cols() != r) refuse("Pi must be mode_count x mode_count");
+    if (mu0.size() != r) refuse("mu(0) must have mode_count entries");
+    if (x0.size() != n || P0.rows() != n || P0.cols() != n) refuse("x0, P0 must match the state dimension");
+    if (!(transition_.array() >= 0.0).all() || !transition_.allFinite())
+      refuse("Pi must have finite non-negative entries");
+    if (((transition_.rowwise().sum().array() - 1.0).abs() > 1e-9).any()) refuse("rows of Pi must sum to 1");
+    if (!(mu0.array() >= 0.0).all() || !mu0.allFinite() || !(mu0.sum() > 0.0))
+      refuse("mu(0) must be finite, non-negative, with a positive sum");
+    if (!(options_.recognition_threshold >= 0.0 && options_.recognition_threshold <= 1.0))
+      refuse("the recognition threshold mu_T must lie in [0, 1]");
+  }
+
+  /// Table 2 step 1 (Table 3 step 1 for the covariance settings).
+  void interact() {
+    constexpr double kMinusInfinity = -std::numeric_limits<double>::infinity();
+    for (int j = 0; j < mode_count_; ++j) {
+      // Step 1.1: log mu_j(k|k-1) = log sum_i pi_ij mu_i(k-1).
+      log_predicted_[j] = detail::log_sum_exp(log_transition_.col(j) + log_mu_);
+      // Step 1.2: mu_ij = pi_ij mu_i / mu_j(k|k-1). A mode that no mode can reach (zero
+      // predicted probability) has no conditional past to mix: its filter carries on alone.
+      if (log_predicted_[j] == kMinusInfinity) {
+        mixing_.col(j).setZero();
+        mixing_(j, j) = 1.0;
+      } else {
+        mixing_.col(j) = ((log_transition_.col(j) + log_mu_).array() - log_predicted_[j]).exp().matrix();
+      }
+    }
+    for (int j = 0; j < mode_count_; ++j) {
+      const std::size_t jj = index(j);
+      // Step 1.3: x0_j = sum_i mu_ij x_i(k-1|k-1).
+      mixed_x_[jj].setZero();
+      for (int i = 0; i < mode_count_; ++i) mixed_x_[jj] += mixing_(i, j) * x_[index(i)];
+      // Step 1.4.
+      switch (options_.covariance) {
+        case CovarianceSetting::mixed:  // Table 2: sum_i mu_ij [P_i + (x_i - x0_j)(x_i - x0_j)^T]
+          mixed_P_[jj].setZero();
+          for (int i = 0; i < mode_count_; ++i) {
+            const State spread = x_[index(i)] - mixed_x_[jj];
+            mixed_P_[jj] += mixing_(i, j) * (P_[index(i)] + spread * spread.transpose());
+          }
+          break;
+        case CovarianceSetting::own:  // Table 3 reading (a): P0_j = P_j(k-1|k-1)
+          mixed_P_[jj] = P_[jj];
+          break;
+        case CovarianceSetting::mixed_no_spread:  // Table 3 reading (b): sum_i mu_ij P_i
+          mixed_P_[jj].setZero();
+          for (int i = 0; i < mode_count_; ++i) mixed_P_[jj] += mixing_(i, j) * P_[index(i)];
+          break;
+      }
+    }
+  }
+
+  /// Table 2 step 2 and step 3.1: each mode's EKF from (x0_j, P0_j).
+  void filter(const Input& u, const Measurement& y) {
+    status_ = FilterStatus::ok;
+    for (int j = 0; j < mode_count_; ++j) {
+      const std::size_t jj = index(j);
+      x_[jj] = mixed_x_[jj];
+      P_[jj] = mixed_P_[jj];
+      const UpdateReport report = ekf_cycle(model_, j, options_.policy, u, y, x_[jj], P_[jj]);
+      log_likelihood_[j] = report.log_likelihood;  // -inf on failure: the mode is not believed
+      if (report.status != FilterStatus::ok && status_ == FilterStatus::ok) status_ = report.status;
+    }
+  }
+
+  /// Table 2 step 3.2 in the log domain: log mu_j(k) = log mu_j(k|k-1) + log L_j - log c,
+  /// c = sum_i mu_i(k|k-1) L_i; then the floor.
+  void update_mode_probabilities() {
+    const double log_normaliser = detail::log_sum_exp(log_predicted_ + log_likelihood_);
+    if (log_normaliser == -std::numeric_limits<double>::infinity()) {
+      // Every mode's update failed (status_ says so): nothing was learnt from y(k).
+      log_mu_ = (log_predicted_.array() - detail::log_sum_exp(log_predicted_)).matrix();
+    } else {
+      log_mu_ = ((log_predicted_ + log_likelihood_).array() - log_normaliser).matrix();
+    }
+    const double log_floor = std::log(kModeProbabilityFloor);
+    if ((log_mu_.array() < log_floor).any()) {
+      log_mu_ = log_mu_.cwiseMax(log_floor);
+      log_mu_.array() -= detail::log_sum_exp(log_mu_);
+    }
+    mu_ = log_mu_.array().exp().matrix();
+  }
+
+  /// Table 2 step 4 (Table 3 step 4 prints only 4.1; the covariance is computed for both).
+  void fuse() {
+    fused_x_.setZero();
+    for (int j = 0; j < mode_count_; ++j) fused_x_ += mu_[j] * x_[index(j)];
+    fused_P_.setZero();
+    for (int j = 0; j < mode_count_; ++j) {
+      const State spread = x_[index(j)] - fused_x_;
+      fused_P_ += mu_[j] * (P_[index(j)] + spread * spread.transpose());
+    }
+  }
+
+  /// Table 2 step 3.3.
+  void recognise_mode() {
+    int most_likely = 0;
+    const double largest = mu_.maxCoeff(&most_likely);
+    recognised_mode_ = largest >= options_.recognition_threshold ? most_likely : -1;
+  }
+
+  /// Table 3 step 5 with our reading of the missing eq. (16) (docs/imm.md): Theta exchanges
+  /// modes i = the last recognised mode and j = the mode recognised now, so
+  /// Theta Pi Theta swaps rows i, j and columns i, j: the mode now recognised takes over the
+  /// row and column the previous one had. Theta = I when i == j or no mode is recognised now.
+  void update_transition_matrix() {
+    if (recognised_mode_ < 0) return;  // keeps last_recognised_mode_: "no mode" does not reset it
+    const int i = last_recognised_mode_;
+    const int j = recognised_mode_;
+    if (i != j) {
+      transition_.row(i).swap(transition_.row(j));
+      transition_.col(i).swap(transition_.col(j));
+      log_transition_.row(i).swap(log_transition_.row(j));
+      log_transition_.col(i).swap(log_transition_.col(j));
+    }
+    last_recognised_mode_ = j;
+  }
+
+  Model model_;
+  ImmOptions options_;
+  int mode_count_;
+  TransitionMatrix transition_;      // Pi(k)
+  TransitionMatrix log_transition_;  // log pi_ij(k), -inf where pi_ij = 0
+  TransitionMatrix mixing_;          // mu_ij(k-1): column j is mode j's mixing distribution
+  ModeVector mu_;
+  ModeVector log_mu_;
+  ModeVector log_predicted_;
+  ModeVector log_likelihood_;
+  PerMode<State, kModeCount> x_;
+  PerMode<StateCovariance, kModeCount> P_;
+  PerMode<State, kModeCount> mixed_x_;
+  PerMode<StateCovariance, kModeCount> mixed_P_;
+  State fused_x_;
+  StateCovariance fused_P_;
+  int recognised_mode_ = -1;
+  int last_recognised_mode_ = 0;  // q(k-1) of Table 3 step 5.1
+  FilterStatus status_ = FilterStatus::ok;
+};
+
+}  // namespace copterhealth::hybrid

@@ -1,0 +1,302 @@
+// The mode-matched EKF (hybrid/ekf.hpp): hand cases, the three observation policies against an
+// independent textbook computation, missing readings, angle wrapping and numerical failure.
+#include "copterhealth/hybrid/ekf.hpp"
+
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <vector>
+
+#include <Eigen/LU>
+
+#include "copterhealth/hybrid/linear_model.hpp"
+#include "hybrid/test_models.hpp"
+#include "support/finite_difference.hpp"
+
+namespace copterhealth::hybrid {
+namespace {
+
+using testing::SensorFaultModel;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kLog2Pi = 1.8378770664093453;  // log(2 pi)
+
+/// The textbook update on an explicit subset of rows, with an explicit inverse and determinant
+/// and Table 2 step 2.7's P - K S K^T: deliberately not the masked, factored code under test.
+struct TextbookUpdate {
+  Eigen::VectorXd x;
+  Eigen::MatrixXd P;
+  double log_likelihood;
+};
+
+TextbookUpdate textbook_update(const Eigen::VectorXd& x, const Eigen::MatrixXd& P, const Eigen::MatrixXd& H,
+                               const Eigen::MatrixXd& R, const Eigen::VectorXd& y, const std::vector<int>& rows) {
+  const auto m = static_cast<Eigen::Index>(rows.size());
+  Eigen::MatrixXd H_used(m, H.cols()), R_used(m, m);
+  Eigen::VectorXd r(m);
+  for (Eigen::Index a = 0; a < m; ++a) {
+    H_used.row(a) = H.row(rows[a]);
+    r[a] = y[rows[a]] - H.row(rows[a]).dot(x);
+    for (Eigen::Index b = 0; b < m; ++b) R_used(a, b) = R(rows[a], rows[b]);
+  }
+  const Eigen::MatrixXd S = H_used * P * H_used.transpose() + R_used;
+  const Eigen::MatrixXd K = P * H_used.transpose() * S.inverse();
+  const double quadratic = r.dot(S.inverse() * r);
+  return {x + K * r, P - K * S * K.transpose(), -0.5 * (quadratic + std::log(S.determinant()) + m * kLog2Pi)};
+}
+
+/// The likelihood of the given rows, residuals taken at x (no update).
+double textbook_log_likelihood(const Eigen::VectorXd& x, const Eigen::MatrixXd& P, const Eigen::MatrixXd& H,
+                               const Eigen::MatrixXd& R, const Eigen::VectorXd& y, const std::vector<int>& rows) {
+  return textbook_update(x, P, H, R, y, rows).log_likelihood;
+}
+
+void expect_near_matrix(const Eigen::MatrixXd& actual, const Eigen::MatrixXd& expected, double tolerance) {
+  ASSERT_EQ(actual.rows(), expected.rows());
+  ASSERT_EQ(actual.cols(), expected.cols());
+  for (Eigen::Index i = 0; i < actual.rows(); ++i)
+    for (Eigen::Index j = 0; j < actual.cols(); ++j)
+      EXPECT_NEAR(actual(i, j), expected(i, j), tolerance * (1.0 + std::abs(expected(i, j))))
+          << "entry (" << i << ", " << j << ")";
+}
+
+TEST(WrapToPi, MapsIntoTheHalfOpenInterval) {
+  constexpr double pi = std::numbers::pi;
+  EXPECT_DOUBLE_EQ(wrap_to_pi(0.3), 0.3);
+  EXPECT_DOUBLE_EQ(wrap_to_pi(-0.3), -0.3);
+  EXPECT_DOUBLE_EQ(wrap_to_pi(pi), pi);
+  EXPECT_DOUBLE_EQ(wrap_to_pi(-pi), pi);  // -pi is not in (-pi, pi]
+  EXPECT_NEAR(wrap_to_pi(2.0 * pi + 0.1), 0.1, 1e-15);
+  EXPECT_NEAR(wrap_to_pi(-7.0 * pi + 0.2), -pi + 0.2, 1e-14);
+}
+
+TEST(EkfPredict, TransitionJacobianMatchesFiniteDifferences) {
+  const SensorFaultModel model;
+  const Vector<3> x(0.4, -1.7, 2.9);
+  const auto f = [&](const Vector<3>& at) { return model.transition(0, at, {}); };
+  EXPECT_TRUE(testing::jacobians_agree(model.transition_jacobian(0, x, {}), testing::numerical_jacobian(f, x)));
+}
+
+TEST(EkfPredict, PropagatesWithTheJacobianAtThePriorMean) {
+  // Table 2 steps 2.1-2.2 at x0 = (1, 2, 3): f(x0) = (1 + 0.1 * 2, 2 - 0.1 * 0.05 * 8, 3 + 0.08)
+  // = (1.2, 1.96, 3.08); A = [[1, 0.1, 0], [0, 1 - 3 * 0.1 * 0.05 * 4, 0], [0, 0, 1]], A(1,1) = 0.94.
+  // With P0 = diag(1, 1, 1): P = A A^T + Q = [[1.01, 0.094, 0], [0.094, 0.8836, 0], [0, 0, 1]] + Q.
+  const SensorFaultModel model;
+  Vector<3> x(1.0, 2.0, 3.0);
+  Covariance<3> P = Covariance<3>::Identity();
+  ekf_predict(model, 0, {}, x, P);
+  EXPECT_NEAR(x[0], 1.2, 1e-15);
+  EXPECT_NEAR(x[1], 1.96, 1e-15);
+  EXPECT_NEAR(x[2], 3.08, 1e-15);
+  Covariance<3> expected;
+  expected << 1.01, 0.094, 0, 0.094, 0.8836, 0, 0, 0, 1;
+  expected += model.process_noise(0);
+  expect_near_matrix(P, expected, 1e-15);
+}
+
+TEST(EkfUpdate, ScalarKalmanFilterByHand) {
+  // x0 = 0, P0 = 1, F = 1, Q = 0.5, H = 1, R = 1, y = 1:
+  // predict P = 1.5; S = 2.5; K = 0.6; x = 0.6; P = 1.5 - 0.6 * 2.5 * 0.6 = 0.6;
+  // log L = -0.5 (1 / 2.5 + log 2.5 + log 2 pi) = -1.5770838991417502.
+  const LinearJumpMarkovModel::Mode mode{Eigen::MatrixXd::Constant(1, 1, 1.0), Eigen::MatrixXd::Constant(1, 1, 1.0),
+                                         Eigen::MatrixXd::Constant(1, 1, 0.5), Eigen::MatrixXd::Constant(1, 1, 1.0)};
+  const LinearJumpMarkovModel model(std::vector{mode});
+  Ekf<LinearJumpMarkovModel> ekf(model);
+  ekf.reset(Eigen::VectorXd::Zero(1), Eigen::MatrixXd::Identity(1, 1));
+  EXPECT_EQ(ekf.step({}, Eigen::VectorXd::Constant(1, 1.0)), FilterStatus::ok);
+  EXPECT_NEAR(ekf.mean()[0], 0.6, 1e-15);
+  EXPECT_NEAR(ekf.covariance()(0, 0), 0.6, 1e-15);
+  EXPECT_NEAR(ekf.log_likelihood(), -1.5770838991417502, 1e-15);
+}
+
+/// The prior of the policy cases: correlated position and velocity, the heading apart.
+struct PolicyCase {
+  SensorFaultModel model;
+  Vector<3> x{0.0, 0.5, 0.1};
+  Covariance<3> P = (Covariance<3>() << 1.0, 0.5, 0.0, 0.5, 2.0, 0.0, 0.0, 0.0, 0.1).finished();
+  // The GPS (row 0) reads 3 m while the second sensor reads 1 m: mode 1 distrusts the GPS.
+  Vector<3> y{3.0, 1.0, 0.2};
+};
+
+TEST(EkfUpdate, DropRemovesSuspectRowsFromUpdateAndLikelihood) {
+  // Mode 1 under drop: only rows 1 and 2 are used, R unchanged (paper eq. 9-10).
+  const PolicyCase c;
+  const Eigen::MatrixXd H = c.model.observation(1).H, R = c.model.observation(1).R;
+  const TextbookUpdate expected = textbook_update(c.x, c.P, H, R, c.y, {1, 2});
+  Vector<3> x = c.x;
+  Covariance<3> P = c.P;
+  const UpdateReport report = ekf_update(c.model, 1, ObservationPolicy::drop, c.y, x, P);
+  ASSERT_EQ(report.status, FilterStatus::ok);
+  EXPECT_EQ(report.update_rows, 2);
+  EXPECT_EQ(report.likelihood_rows, 2);
+  expect_near_matrix(x, expected.x, 1e-13);
+  expect_near_matrix(P, expected.P, 1e-13);
+  EXPECT_NEAR(report.log_likelihood, expected.log_likelihood, 1e-13);
+}
+
+TEST(EkfUpdate, InflateKeepsSuspectRowsWithAnomalyVariance) {
+  // Mode 1 under inflate: all rows, R(0,0) + V(0) = 0.01 + 4 in the update and the likelihood.
+  const PolicyCase c;
+  const Eigen::MatrixXd H = c.model.observation(1).H;
+  Eigen::MatrixXd R = c.model.observation(1).R;
+  R(0, 0) += 4.0;
+  const TextbookUpdate expected = textbook_update(c.x, c.P, H, R, c.y, {0, 1, 2});
+  Vector<3> x = c.x;
+  Covariance<3> P = c.P;
+  const UpdateReport report = ekf_update(c.model, 1, ObservationPolicy::inflate, c.y, x, P);
+  ASSERT_EQ(report.status, FilterStatus::ok);
+  EXPECT_EQ(report.update_rows, 3);
+  EXPECT_EQ(report.likelihood_rows, 3);
+  expect_near_matrix(x, expected.x, 1e-13);
+  expect_near_matrix(P, expected.P, 1e-13);
+  EXPECT_NEAR(report.log_likelihood, expected.log_likelihood, 1e-13);
+}
+
+TEST(EkfUpdate, DiscardUpdatesLikeDropAndScoresLikeInflate) {
+  const PolicyCase c;
+  const Eigen::MatrixXd H = c.model.observation(1).H, R = c.model.observation(1).R;
+  Eigen::MatrixXd R_inflated = R;
+  R_inflated(0, 0) += 4.0;
+  const TextbookUpdate expected_state = textbook_update(c.x, c.P, H, R, c.y, {1, 2});
+  const double expected_log_likelihood = textbook_log_likelihood(c.x, c.P, H, R_inflated, c.y, {0, 1, 2});
+  Vector<3> x = c.x;
+  Covariance<3> P = c.P;
+  const UpdateReport report = ekf_update(c.model, 1, ObservationPolicy::discard, c.y, x, P);
+  ASSERT_EQ(report.status, FilterStatus::ok);
+  EXPECT_EQ(report.update_rows, 2);
+  EXPECT_EQ(report.likelihood_rows, 3);
+  expect_near_matrix(x, expected_state.x, 1e-13);
+  expect_near_matrix(P, expected_state.P, 1e-13);
+  EXPECT_NEAR(report.log_likelihood, expected_log_likelihood, 1e-13);
+
+  // The three policies really differ on this case: the GPS reading leaks into the inflate
+  // estimate only, and the likelihoods of drop (2 rows) and discard (3 rows) are not comparable.
+  Vector<3> x_inflate = c.x;
+  Covariance<3> P_inflate = c.P;
+  ekf_update(c.model, 1, ObservationPolicy::inflate, c.y, x_inflate, P_inflate);
+  EXPECT_GT(x_inflate[0], x[0] + 1e-3);
+  Vector<3> x_drop = c.x;
+  Covariance<3> P_drop = c.P;
+  const UpdateReport drop = ekf_update(c.model, 1, ObservationPolicy::drop, c.y, x_drop, P_drop);
+  EXPECT_EQ(x_drop, x);
+  EXPECT_GT(std::abs(drop.log_likelihood - report.log_likelihood), 1.0);
+}
+
+TEST(EkfUpdate, PoliciesAgreeInAModeWithoutSuspectRows) {
+  const PolicyCase c;
+  std::vector<double> log_likelihoods;
+  std::vector<Vector<3>> means;
+  for (const ObservationPolicy policy : {ObservationPolicy::drop, ObservationPolicy::inflate, ObservationPolicy::discard}) {
+    Vector<3> x = c.x;
+    Covariance<3> P = c.P;
+    log_likelihoods.push_back(ekf_update(c.model, 0, policy, c.y, x, P).log_likelihood);
+    means.push_back(x);
+  }
+  EXPECT_EQ(log_likelihoods[0], log_likelihoods[1]);
+  EXPECT_EQ(log_likelihoods[0], log_likelihoods[2]);
+  EXPECT_EQ(means[0], means[1]);
+  EXPECT_EQ(means[0], means[2]);
+}
+
+TEST(EkfUpdate, MissingReadingsAreSkippedForEveryPolicy) {
+  const PolicyCase c;
+  const Eigen::MatrixXd H = c.model.observation(0).H, R = c.model.observation(0).R;
+  Vector<3> y = c.y;
+  y[1] = kNaN;
+  // Healthy mode: rows 0 and 2 only.
+  {
+    const TextbookUpdate expected = textbook_update(c.x, c.P, H, R, y, {0, 2});
+    Vector<3> x = c.x;
+    Covariance<3> P = c.P;
+    const UpdateReport report = ekf_update(c.model, 0, ObservationPolicy::discard, y, x, P);
+    ASSERT_EQ(report.status, FilterStatus::ok);
+    EXPECT_EQ(report.update_rows, 2);
+    expect_near_matrix(x, expected.x, 1e-13);
+    expect_near_matrix(P, expected.P, 1e-13);
+    EXPECT_NEAR(report.log_likelihood, expected.log_likelihood, 1e-13);
+  }
+  // Mode 2 distrusts row 1, which has no reading: every policy reduces to the rows 0 and 2.
+  for (const ObservationPolicy policy : {ObservationPolicy::drop, ObservationPolicy::inflate, ObservationPolicy::discard}) {
+    const TextbookUpdate expected = textbook_update(c.x, c.P, H, R, y, {0, 2});
+    Vector<3> x = c.x;
+    Covariance<3> P = c.P;
+    const UpdateReport report = ekf_update(c.model, 2, policy, y, x, P);
+    EXPECT_EQ(report.likelihood_rows, 2) << to_string(policy);
+    EXPECT_NEAR(report.log_likelihood, expected.log_likelihood, 1e-13) << to_string(policy);
+    expect_near_matrix(x, expected.x, 1e-13);
+  }
+  // No reading at all: no update and the likelihood of nothing, log 1 = 0.
+  Vector<3> x = c.x;
+  Covariance<3> P = c.P;
+  const UpdateReport report = ekf_update(c.model, 0, ObservationPolicy::drop, Vector<3>::Constant(kNaN), x, P);
+  EXPECT_EQ(report.status, FilterStatus::ok);
+  EXPECT_EQ(report.update_rows, 0);
+  EXPECT_EQ(report.log_likelihood, 0.0);
+  EXPECT_EQ(x, c.x);
+  EXPECT_EQ(P, c.P);
+}
+
+TEST(EkfUpdate, AngularResidualIsWrapped) {
+  // Heading estimate pi - 0.05, compass reading -pi + 0.05: the residual is +0.1, not 0.1 - 2 pi.
+  const SensorFaultModel model;
+  const Vector<3> prior(0.0, 0.0, std::numbers::pi - 0.05);
+  const Covariance<3> P = Covariance<3>::Identity() * 0.01;
+  const Vector<3> y(kNaN, kNaN, -std::numbers::pi + 0.05);
+  Vector<3> x = prior;
+  Covariance<3> P_updated = P;
+  const UpdateReport report = ekf_update(model, 0, ObservationPolicy::drop, y, x, P_updated);
+  const double S = 0.01 + 0.001, residual = 0.1;
+  EXPECT_NEAR(x[2], prior[2] + 0.01 / S * residual, 1e-12);
+  EXPECT_NEAR(report.log_likelihood, -0.5 * (residual * residual / S + std::log(S) + kLog2Pi), 1e-12);
+}
+
+TEST(EkfUpdate, ReportsAnInnovationCovarianceThatIsNotPositiveDefinite) {
+  // R = -2 with P = 1 gives S = -1: a status, the estimate untouched.
+  using Scalar = BasicLinearJumpMarkovModel<1, 1, 1>;
+  const Scalar model(std::array{Scalar::Mode{Matrix<1, 1>::Identity(), Matrix<1, 1>::Identity(),
+                                             Matrix<1, 1>::Zero(), Matrix<1, 1>::Constant(-2.0)}});
+  Vector<1> x = Vector<1>::Constant(0.5);
+  Covariance<1> P = Covariance<1>::Identity();
+  const UpdateReport report = ekf_update(model, 0, ObservationPolicy::drop, Vector<1>::Constant(1.0), x, P);
+  EXPECT_EQ(report.status, FilterStatus::not_positive_definite);
+  EXPECT_EQ(report.log_likelihood, -std::numeric_limits<double>::infinity());
+  EXPECT_EQ(x[0], 0.5);
+  EXPECT_EQ(P(0, 0), 1.0);
+}
+
+TEST(EkfUpdate, ReportsANonFiniteLikelihood) {
+  const PolicyCase c;
+  Vector<3> x = c.x;
+  x[0] = std::numeric_limits<double>::infinity();
+  Covariance<3> P = c.P;
+  const UpdateReport report = ekf_update(c.model, 0, ObservationPolicy::drop, c.y, x, P);
+  EXPECT_EQ(report.status, FilterStatus::non_finite);
+  EXPECT_EQ(P, c.P);
+}
+
+TEST(Ekf, MatchesTheTextbookKalmanFilterOverManySteps) {
+  const auto modes = testing::random_linear_modes(3, 2, 1, 7);
+  const LinearJumpMarkovModel model(modes);
+  Ekf<LinearJumpMarkovModel> ekf(model);
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(3);
+  Eigen::MatrixXd P = Eigen::MatrixXd::Identity(3, 3);
+  ekf.reset(x, P);
+  Random random(11);
+  for (int k = 0; k < 200; ++k) {
+    const Eigen::VectorXd y = Eigen::Vector2d(random.normal(), random.normal());
+    ASSERT_EQ(ekf.step({}, y), FilterStatus::ok);
+    x = modes[0].F * x;
+    P = modes[0].F * P * modes[0].F.transpose() + modes[0].Q;
+    const TextbookUpdate expected = textbook_update(x, P, modes[0].H, modes[0].R, y, {0, 1});
+    x = expected.x;
+    P = expected.P;
+    EXPECT_NEAR(ekf.log_likelihood(), expected.log_likelihood, 1e-10);
+  }
+  expect_near_matrix(ekf.mean(), x, 1e-10);
+  expect_near_matrix(ekf.covariance(), P, 1e-10);
+}
+
+}  // namespace
+}  // namespace copterhealth::hybrid
