@@ -50,7 +50,8 @@ int evaluate(const EvaluateOptions& options) {
   io::write_flight_header(out);
 
   evaluation::FlightEvaluator evaluator(scenario, flight.has_truth());
-  evaluation::IntervalHealthAccumulator windows(scenario.health.window);
+  health::IntervalHealthAccumulator windows(scenario.health.window);
+  std::vector<health::IntervalHealth> interval_health;
   multicopter::EstimateSnapshot estimate;
   multicopter::StepRecord step;
   bool first = true;
@@ -66,19 +67,15 @@ int evaluate(const EvaluateOptions& options) {
     observer->step({step.u, step.y, step.truth});
     observer->snapshot(estimate);
     const auto health = evaluator.add(step, estimate);
-    windows.add(step.t, health.H);
+    if (auto window = windows.add(step.t, health.H)) interval_health.push_back(*window);
     io::write_flight_row(out, step, estimate, health, flight.has_truth());
     if (streaming) out.flush();
   }
   if (flight.rows_read() == 0) throw InputError(options.input, 2, "", "no data rows after the header");
   if (streaming) return kExitOk;
   flight_csv->commit();
-  io::AtomicOutputFile intervals(std::filesystem::path(options.out) / "interval_health.csv");
-  intervals.stream() << "t_start,t_end,H_interval\n";
-  for (const auto& w : windows.finish())
-    intervals.stream() << io::format_number(w.t_start) << ',' << io::format_number(w.t_end) << ','
-                       << io::format_number(w.H_interval) << '\n';
-  intervals.commit();
+  if (auto window = windows.finish()) interval_health.push_back(*window);
+  io::write_interval_health_csv((std::filesystem::path(options.out) / "interval_health.csv").string(), interval_health);
   std::fprintf(stderr, "copterhealth evaluate: %ld steps with %s -> %s\n", flight.rows_read(),
                options.estimator.c_str(), options.out.c_str());
   return kExitOk;

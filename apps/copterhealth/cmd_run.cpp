@@ -32,15 +32,6 @@ std::string cell(const std::optional<double>& value, double scale = 1.0, int pre
   return text;
 }
 
-void write_interval_health(const std::string& path, const std::vector<evaluation::IntervalHealthWindow>& windows) {
-  io::AtomicOutputFile out(path);
-  out.stream() << "t_start,t_end,H_interval\n";
-  for (const auto& w : windows)
-    out.stream() << io::format_number(w.t_start) << ',' << io::format_number(w.t_end) << ','
-                 << io::format_number(w.H_interval) << '\n';
-  out.commit();
-}
-
 void print_summary(const std::vector<evaluation::EstimatorFlight>& flights) {
   std::printf("\n%-14s %9s %9s %9s %9s %9s %9s %9s %10s\n", "estimator", "RMSE [m]", "accuracy", "false al.",
               "no mode", "Brier H", "Brier 0/1", "mean H", "us/cycle");
@@ -87,7 +78,7 @@ int run(const RunOptions& options) {
           io::write_flight_row(flight_csv.stream(), step, estimate, health, /*with_truth=*/true);
         });
     flight_csv.commit();
-    write_interval_health((out / name / "interval_health.csv").string(), flight.interval_health);
+    io::write_interval_health_csv((out / name / "interval_health.csv").string(), flight.interval_health);
     nlohmann::json entry = io::to_json(*flight.metrics);
     entry["time_per_cycle_us"] = flight.seconds_per_cycle * 1e6;
     metrics["estimators"][name] = entry;

@@ -11,9 +11,13 @@ namespace copterhealth::cli {
 using Action = std::function<int()>;
 
 /// Adds a subcommand to `app`; when it is chosen, its action is stored in `action`.
+void add_run_command(CLI::App& app, Action& action);
+void add_evaluate_command(CLI::App& app, Action& action);
+void add_campaign_command(CLI::App& app, Action& action);
 void add_scenario_command(CLI::App& app, Action& action);
 void add_simulate_command(CLI::App& app, Action& action);
 void add_health_degree_command(CLI::App& app, Action& action);
+void add_ulog_command(CLI::App& app, Action& action);
 void add_imm_command(CLI::App& app, Action& action);
 
 }  // namespace copterhealth::cli

@@ -14,9 +14,13 @@ int main(int argc, char** argv) {
       "(Zhao, Quan, Cai 2017)"};
   app.require_subcommand(1);
   cli::Action action;
+  cli::add_run_command(app, action);
+  cli::add_evaluate_command(app, action);
+  cli::add_campaign_command(app, action);
   cli::add_scenario_command(app, action);
   cli::add_simulate_command(app, action);
   cli::add_health_degree_command(app, action);
+  cli::add_ulog_command(app, action);
   cli::add_imm_command(app, action);
   try {
     app.parse(argc, argv);

@@ -2,17 +2,13 @@
 
 #include <span>
 
+#include "copterhealth/health/threshold_rule.hpp"
+
 
 namespace copterhealth::evaluation {
 
 using namespace multicopter;
 
-namespace {
-// TEMPORARY until health/threshold_rule.hpp lands.
-bool inside_health_set(health::Region region, const Vector3& p, const Vector3& c, double eps) {
-  return region == health::Region::ball ? (p - c).norm() <= eps : (p - c).cwiseAbs().maxCoeff() <= eps;
-}
-}  // namespace
 
 std::vector<Interval> status_intervals(const Scenario& scenario) {
   std::vector<Interval> intervals;
@@ -37,7 +33,7 @@ HealthOfStep health_of(const EstimateSnapshot& estimate, const Vector3& mission_
   HealthOfStep health;
   health.H = health::mixture_probability(
       region, std::span(components.data(), static_cast<std::size_t>(estimate.component_count)), mission_point, eps);
-  health.H_threshold = inside_health_set(region, position(estimate.mean), mission_point, eps) ? 1.0 : 0.0;
+  health.H_threshold = health::threshold_health(region, position(estimate.mean), mission_point, eps);
   return health;
 }
 
@@ -57,7 +53,8 @@ HealthOfStep FlightEvaluator::add(const StepRecord& step, const EstimateSnapshot
     if (estimate.has_status_probabilities) outcome.status_recognised = estimate.recognised_status;
     outcome.position_true = position(step.truth);
     outcome.position_estimate = position(estimate.mean);
-    outcome.healthy_event = inside_health_set(region_, outcome.position_true, mission_point, eps_);
+    // The true event of eq. (11) is the 0/1 rule applied to the truth.
+    outcome.healthy_event = health::threshold_health(region_, outcome.position_true, mission_point, eps_) == 1;
     outcome.H = health.H;
     outcome.H_threshold = health.H_threshold;
     metrics_->add(outcome);

@@ -39,4 +39,12 @@ void write_flight_row(std::ostream& out, const StepRecord& step, const EstimateS
   out << '\n';
 }
 
+void write_interval_health_csv(const std::string& path, const std::vector<health::IntervalHealth>& windows) {
+  AtomicOutputFile out(path);
+  out.stream() << "t_start,t_end,H_interval\n";
+  for (const auto& w : windows)
+    out.stream() << format_number(w.t_start) << ',' << format_number(w.t_end) << ',' << format_number(w.health) << '\n';
+  out.commit();
+}
+
 }  // namespace copterhealth::io

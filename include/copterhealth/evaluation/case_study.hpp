@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "copterhealth/evaluation/flight_evaluation.hpp"
+#include "copterhealth/health/interval_health.hpp"
 
 namespace copterhealth::evaluation {
 
@@ -21,35 +22,11 @@ inline const std::vector<std::string>& case_study_estimators() {
 /// "classic-imm" -> "classic_imm": the name of an estimator's output directory and JSON key.
 std::string output_name(const std::string& estimator);
 
-// TEMPORARY until health/interval_health.hpp lands.
-struct IntervalHealthWindow {
-  double t_start, t_end, H_interval;
-};
-class IntervalHealthAccumulator {
- public:
-  explicit IntervalHealthAccumulator(double window) : window_(window) {}
-  void add(double t, double H) {
-    if (count_ == 0) start_ = t - 1e-9;
-    sum_ += H;
-    ++count_;
-    if (t >= start_ + window_ - 1e-9) {
-      windows_.push_back({start_, t, sum_ / count_});
-      sum_ = 0;
-      count_ = 0;
-    }
-  }
-  std::vector<IntervalHealthWindow> finish() const { return windows_; }
- private:
-  double window_, start_ = 0, sum_ = 0;
-  long count_ = 0;
-  std::vector<IntervalHealthWindow> windows_;
-};
-
 /// What one estimator's flight gave.
 struct EstimatorFlight {
   std::string estimator;
   std::optional<FlightMetrics> metrics;
-  std::vector<IntervalHealthWindow> interval_health;
+  std::vector<health::IntervalHealth> interval_health;  // eq. (15) windows
   double seconds_per_cycle = 0.0;  // wall-clock time of the observer's step, mean over the flight
 };
 

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "copterhealth/evaluation/flight_evaluation.hpp"
+#include "copterhealth/health/interval_health.hpp"
 
 namespace copterhealth::io {
 
@@ -20,5 +21,8 @@ void write_flight_header(std::ostream& out);
 void write_flight_row(std::ostream& out, const multicopter::StepRecord& step,
                       const multicopter::EstimateSnapshot& estimate, const evaluation::HealthOfStep& health,
                       bool with_truth);
+
+/// interval_health.csv: t_start,t_end,H_interval, written atomically.
+void write_interval_health_csv(const std::string& path, const std::vector<health::IntervalHealth>& windows);
 
 }  // namespace copterhealth::io
