@@ -17,6 +17,7 @@
 #include <stdexcept>
 #include <string>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 
 #include "copterhealth/core/error.hpp"
@@ -50,22 +51,38 @@ double normal_density(double z) { return kInvSqrt2Pi * std::exp(-0.5 * z * z); }
 // P(Z > z).
 double normal_upper_tail(double z) { return 0.5 * std::erfc(z * kInvSqrt2); }
 
-// Kronrod's 21-point extension of the 10-point Gauss-Legendre rule on [-1, 1] (the QK21
-// rule of QUADPACK, Piessens et al. 1983): nodes +-x_k, x_0 = 0; the Gauss nodes are the
-// odd-numbered Kronrod nodes.
-constexpr std::array<double, 11> kKronrodNodes = {
-    0.0,
-    0.14887433898163122, 0.29439286270146020, 0.43339539412924721, 0.56275713466860466,
-    0.67940956829902444, 0.78081772658641690, 0.86506336668898454, 0.93015749135570824,
-    0.97390652851717174, 0.99565716302580809};
-constexpr std::array<double, 11> kKronrodWeights = {
-    0.14944555400291690,
-    0.14773910490133849, 0.14277593857706009, 0.13470921731147334, 0.12349197626206584,
-    0.10938715880229764, 0.093125454583697601, 0.075039674810919957, 0.054755896574351995,
-    0.032558162307964725, 0.011694638867371874};
-constexpr std::array<double, 5> kGaussWeights = {  // at Kronrod nodes 1, 3, 5, 7, 9
-    0.29552422471475287, 0.26926671930999635, 0.21908636251598204, 0.14945134915058059,
-    0.066671344308688138};
+// The 10-point Gauss-Legendre rule on [-1, 1]: nodes +-x_k, weights w_k.
+constexpr std::array<double, 5> kGauss10Nodes = {0.14887433898163122, 0.43339539412924721, 0.67940956829902444,
+                                                 0.86506336668898454, 0.97390652851717174};
+constexpr std::array<double, 5> kGauss10Weights = {0.29552422471475287, 0.26926671930999635, 0.21908636251598204,
+                                                   0.14945134915058059, 0.066671344308688138};
+
+// Kronrod's 61-point extension of the 30-point Gauss-Legendre rule on [-1, 1] (as tabulated
+// for QUADPACK's QK61, Piessens et al. 1983): nodes +-x_k with x_0 = 0; the Gauss nodes are
+// the odd-numbered Kronrod nodes.
+constexpr std::array<double, 31> kKronrodNodes = {
+    0.0,                 0.051471842555317698, 0.10280693796673702, 0.15386991360858354,
+    0.20452511668230988, 0.25463692616788985,  0.30407320227362505, 0.35270472553087812,
+    0.4004012548303944,  0.44703376953808915,  0.49248046786177857, 0.53662414814201986,
+    0.57934523582636166, 0.62052618298924289,  0.66006106412662691, 0.69785049479331585,
+    0.73379006245322675, 0.76777743210482619,  0.79972783582183904, 0.82956576238276836,
+    0.85720523354606115, 0.88256053579205274,  0.90557330769990785, 0.92620004742927431,
+    0.94437444474856003, 0.96002186496830755,  0.97311632250112623, 0.98366812327974718,
+    0.99163099687040457, 0.99689348407464951,  0.9994844100504906};
+constexpr std::array<double, 31> kKronrodWeights = {
+    0.051494729429451568, 0.051426128537459023, 0.051221547849258774, 0.05088179589874961,
+    0.050405921402782349, 0.04979568342707421,  0.049055434555029781, 0.048185861757087133,
+    0.047185546569299151, 0.04605923827100699,  0.044814800133162663, 0.043452539701356069,
+    0.041969810215164244, 0.040374538951535956, 0.038678945624727595, 0.03688236465182123,
+    0.034979338028060025, 0.032981447057483723, 0.030907257562387762, 0.028754048765041292,
+    0.026509954882333101, 0.0241911620780806,   0.021828035821609193, 0.019414141193942382,
+    0.016920889189053271, 0.014369729507045804, 0.011823015253496341, 0.0092732796595177639,
+    0.0066307039159312926, 0.003890461127099884, 0.0013890136986770077};
+constexpr std::array<double, 15> kGauss30Weights = {  // at Kronrod nodes 1, 3, .., 29
+    0.10285265289355884, 0.1017623897484055,   0.099593420586795267, 0.096368737174644253,
+    0.092122522237786122, 0.086899787201082976, 0.080755895229420213, 0.073755974737705204,
+    0.065974229882180491, 0.057493156217619065, 0.048402672830594053, 0.03879919256962705,
+    0.028784707883323369, 0.018466468311090958, 0.007968192496166605};
 
 /// P(lo <= Z <= hi) for Z ~ N(0, 1), with a small relative error everywhere: a difference of
 /// two tails is taken only where it cannot cancel badly (their ratio stays below ~0.62).
@@ -83,9 +100,9 @@ double normal_interval(double lo, double hi) {
     // w^21 (10!)^4 / (21 (20!)^3) phi^(20), is below 2e-24 relative when w <= 1/2, w hi <= 1.
     const double centre = 0.5 * (lo + hi), half = 0.5 * width;
     double sum = 0.0;
-    for (std::size_t k = 0; k < kGaussWeights.size(); ++k) {
-      const double dz = half * kKronrodNodes[2 * k + 1];
-      sum += kGaussWeights[k] * (normal_density(centre - dz) + normal_density(centre + dz));
+    for (std::size_t k = 0; k < kGauss10Weights.size(); ++k) {
+      const double dz = half * kGauss10Nodes[k];
+      sum += kGauss10Weights[k] * (normal_density(centre - dz) + normal_density(centre + dz));
     }
     return half * sum;
   }
@@ -113,11 +130,13 @@ struct Estimate {
 
 // Relative accuracy asked of every one-dimensional integral.
 constexpr double kQuadratureTolerance = 1e-14;
-// Segments one piece may be split into by the adaptive rule (at most 21 (2n - 1) calls).
+// Segments one piece may be split into by the adaptive rule (at most 61 (2n - 1) calls).
 constexpr std::size_t kMaxSegments = 24;
-// Cut points around the mode guess, in standard deviations of z: the integrand falls at
-// least like exp(-t^2/2) beyond its mode, so 14 is far past any double-precision tail.
-constexpr std::array<double, 6> kPieceOffsets = {1.0, 2.5, 4.5, 7.0, 10.0, 14.0};
+// Half-width, in standard deviations of z, of the window about the mode guess that one
+// 61-point rule covers: beyond the mode the integrand falls at least like exp(-t^2/2), and
+// exp(-8.5^2/2) < 3e-16, while the 30-point Gauss rule is still exact to rounding on a
+// Gaussian over [-8.5, 8.5].
+constexpr double kWindow = 8.5;
 constexpr int kMaxBreaks = 8;
 constexpr double kSqrtHalfPi = 1.2533141373155003;  // int_0^inf exp(-t^2/2) dt
 
@@ -129,7 +148,7 @@ Estimate gauss_kronrod(F& f, double a, double b) {
     const double dz = half * kKronrodNodes[k];
     const double pair = f(centre - dz) + f(centre + dz);
     kronrod += kKronrodWeights[k] * pair;
-    if (k % 2 == 1) gauss += kGaussWeights[k / 2] * pair;
+    if (k % 2 == 1) gauss += kGauss30Weights[k / 2] * pair;
   }
   kronrod *= half;
   gauss *= half;
@@ -178,29 +197,26 @@ Estimate adaptive_gauss_kronrod(F& f, double a, double b, double absolute_tolera
 /// int_lo^hi f for f = phi(z) g(z) with g log-concave on [lo, hi] (zero outside). Such an f
 /// is unimodal and beyond its mode falls at least like a unit Gaussian,
 ///   f(e + t) <= f(e) exp(-t^2/2)  for t >= 0, e past the mode,
-/// so the integral is built outwards from a guess of the mode, piece by piece, and a side is
-/// closed as soon as its remaining tail, at most f(e) sqrt(pi/2), is negligible. `breaks`
-/// are points where g is not analytic (kinks); `vanishing_ends`: g vanishes like a square
-/// root at lo and hi, which the substitution z = end -+ h w^2 makes analytic.
+/// so the window mode +- kWindow is integrated first and each side beyond it only while its
+/// remaining tail, at most f(e) sqrt(pi/2), is not negligible. `breaks` are points where g is
+/// not analytic (kinks); `vanishing_ends`: g vanishes like a square root at lo and hi, which
+/// the substitution z = end -+ h w^2 makes analytic.
 template <class F>
-Estimate integrate_log_concave(F& f, double lo, double hi, double mode,
-                               std::span<const double> breaks, bool vanishing_ends) {
+Estimate integrate_log_concave(F& f, double lo, double hi, double mode, std::span<const double> breaks,
+                               bool vanishing_ends) {
   if (!(lo < hi)) return {};
   mode = std::clamp(mode, lo, hi);
-  std::array<double, 4 + 2 * kPieceOffsets.size() + kMaxBreaks> cuts;
+  const double window_lo = std::max(lo, mode - kWindow), window_hi = std::min(hi, mode + kWindow);
+  std::array<double, 6 + kMaxBreaks> cuts;
   std::size_t count = 0;
-  cuts[count++] = lo;
-  cuts[count++] = hi;
-  if (mode > lo && mode < hi) cuts[count++] = mode;
+  for (const double cut : {lo, hi, window_lo, window_hi, mode - 2.0 * kWindow, mode + 2.0 * kWindow})
+    if (cut >= lo && cut <= hi) cuts[count++] = cut;
   for (const double cut : breaks)
-    if (cut > lo && cut < hi && count + 2 < cuts.size()) cuts[count++] = cut;
-  for (const double offset : kPieceOffsets) {
-    if (mode - offset > lo) cuts[count++] = mode - offset;
-    if (mode + offset < hi) cuts[count++] = mode + offset;
-  }
-  if (count == 2) cuts[count++] = 0.5 * (lo + hi);  // each piece then has one end at most
+    if (cut > lo && cut < hi && count < cuts.size()) cuts[count++] = cut;
   std::sort(cuts.begin(), cuts.begin() + count);
   count = static_cast<std::size_t>(std::unique(cuts.begin(), cuts.begin() + count) - cuts.begin());
+  if (vanishing_ends && count == 2) cuts[count++] = 0.5 * (lo + hi);  // one substituted end per piece
+  std::sort(cuts.begin(), cuts.begin() + count);
   const std::size_t pieces = count - 1;
 
   auto integrate_piece = [&](std::size_t i, double absolute_tolerance) {
@@ -216,37 +232,37 @@ Estimate integrate_log_concave(F& f, double lo, double hi, double mode,
     return adaptive_gauss_kronrod(f, a, b, absolute_tolerance);
   };
 
-  // Index of the first piece right of the mode (== pieces when the mode is hi).
-  const std::size_t first_right =
-      static_cast<std::size_t>(std::lower_bound(cuts.begin(), cuts.begin() + count, mode) - cuts.begin());
   Estimate total;
   auto add = [&total](const Estimate& piece) {
     total.value += piece.value;
     total.error += piece.error;
   };
-  if (first_right < pieces) add(integrate_piece(first_right, 0.0));
-  if (first_right > 0) add(integrate_piece(first_right - 1, 0.0));
+  // The window's pieces: cuts[first] = window_lo .. cuts[last] = window_hi.
+  const auto index_of = [&](double cut) {
+    return static_cast<std::size_t>(std::lower_bound(cuts.begin(), cuts.begin() + count, cut) - cuts.begin());
+  };
+  const std::size_t first = index_of(window_lo), last = index_of(window_hi);
+  for (std::size_t i = first; i < last; ++i) add(integrate_piece(i, 0.0));
 
   const double f_mode = (mode > lo && mode < hi) ? f(mode) : 0.0;
-  // Walks one side outwards from its central piece; `step` is +1 (right) or -1 (left).
-  auto walk = [&](std::size_t central, int step) {
+  // Walks one side outwards from the window; `step` is +1 (right) or -1 (left).
+  auto walk = [&](std::size_t edge_index, int step) {
     double f_previous = f_mode;
-    for (std::size_t i = central;;) {
-      const double edge = step > 0 ? cuts[i + 1] : cuts[i];
-      if (edge == lo || edge == hi) return;
-      const double f_edge = f(edge);
+    for (std::size_t edge = edge_index;;) {
+      if (cuts[edge] == lo || cuts[edge] == hi) return;
+      const double f_edge = f(cuts[edge]);
       const double tail_bound = f_edge * kSqrtHalfPi;
       if (f_edge <= f_previous && tail_bound <= kQuadratureTolerance * total.value) {
         total.error += tail_bound;
         return;
       }
       f_previous = f_edge;
-      i = step > 0 ? i + 1 : i - 1;
-      add(integrate_piece(i, kQuadratureTolerance * total.value));
+      add(integrate_piece(step > 0 ? edge : edge - 1, kQuadratureTolerance * total.value));
+      edge = step > 0 ? edge + 1 : edge - 1;
     }
   };
-  if (first_right < pieces) walk(first_right, +1);
-  if (first_right > 0) walk(first_right - 1, -1);
+  walk(last, +1);
+  walk(first, -1);
   return total;
 }
 
@@ -575,6 +591,36 @@ Estimate polyhedron_probability(const Polytope<3>& polyhedron) {
   return result;
 }
 
+/// Section 5.1: sequential conditioning x = d + L z with S = L L^T (Cholesky). Coordinate i
+/// then depends on z_0..z_i only, so each level's range comes from one pair of faces and the
+/// integrands have no kinks: one window per level. For well-conditioned S only (the caller
+/// checks), since 1/L_ii sets how steep the inner integrands are.
+Estimate box_sequential(const Matrix3& L, const Vector3& d) {
+  auto range = [&](int i, double shift) {  // z_i with |d_i + shift + L_ii z_i| <= 1
+    return Range{(-1.0 - d[i] - shift) / L(i, i), (1.0 - d[i] - shift) / L(i, i)};
+  };
+  double worst_inner_error = 0.0;
+  auto level1 = [&](double z0) {
+    const Range r = range(1, L(1, 0) * z0);
+    auto integrand = [&](double z1) {
+      const Range inner = range(2, L(2, 0) * z0 + L(2, 1) * z1);
+      return normal_density(z1) * normal_interval(inner.lo, inner.hi);
+    };
+    const Estimate inner = integrate_log_concave(integrand, r.lo, r.hi, 0.0, {}, false);
+    if (inner.value > 0.0) worst_inner_error = std::max(worst_inner_error, inner.error / inner.value);
+    return inner.value;
+  };
+  auto integrand = [&](double z0) { return normal_density(z0) * level1(z0); };
+  const Range r = range(0, 0.0);
+  Estimate result = integrate_log_concave(integrand, r.lo, r.hi, 0.0, {}, false);
+  result.error += worst_inner_error * result.value;
+  return result;
+}
+
+// The sequential form is used when every conditional variance L_ii^2 is at least this
+// fraction of the marginal S_ii; nearer singular, the whitened polytope (section 5.2).
+constexpr double kSequentialConditioning = 1e-4;
+
 // ---------------------------------------------------------------------------------------
 // 5. Arguments and the principal axes
 // ---------------------------------------------------------------------------------------
@@ -723,6 +769,15 @@ ProbabilityEstimate box_probability_estimate(const Vector3& mean, const Matrix3&
   }
 
   const PrincipalAxes principal = principal_axes("box_probability", mean, cov, center, eps);
+  const Matrix3 scaled = (0.5 * (cov + cov.transpose()) / eps) / eps;
+  const Eigen::LLT<Matrix3> cholesky(scaled);
+  if (cholesky.info() == Eigen::Success) {
+    const Matrix3 L = cholesky.matrixL();
+    if ((L.diagonal().array().square() >= kSequentialConditioning * scaled.diagonal().array()).all()) {
+      const Estimate sequential = box_sequential(L, offset);
+      return make(sequential.value, sequential.error, ProbabilityMethod::nested_quadrature);
+    }
+  }
   // x = d + W z with W = V_r diag(sqrt(lambda_r)) over the r positive variances, ascending:
   // the largest is innermost, where it is integrated exactly (section 5).
   Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, 3> whitening(3, 0);

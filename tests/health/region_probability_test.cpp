@@ -422,6 +422,17 @@ TEST(BoxProbability, RankTwoMatchesMonteCarlo) {
               5.0 * std::sqrt(fraction * (1.0 - fraction) / samples));
 }
 
+TEST(BoxProbability, NearlySingularFullRankMatchesMonteCarlo) {
+  // Conditional variance 1e-6 of the marginal: the whitened-polytope quadrature, not the
+  // sequential one.
+  const Matrix3 axes = rotation(-0.5, 0.7, 0.2);
+  const Matrix3 cov = axes * Vector3(1e-8, 0.02, 0.05).asDiagonal() * axes.transpose();
+  const Vector3 mean(-0.05, 0.1, 0.08);
+  const auto [fraction, standard_error] =
+      monte_carlo(mean, cov, [](const Vector3& p) { return p.cwiseAbs().maxCoeff() <= 0.3; }, 4'000'000, 31);
+  EXPECT_NEAR(box_probability(mean, cov, Vector3::Zero(), 0.3), fraction, 5.0 * standard_error);
+}
+
 TEST(BoxProbability, CorrelatedMatchesMonteCarlo) {
   const Matrix3 cov = 20.0 * filter_covariance() + 0.02 * Matrix3::Constant(1.0);
   const Vector3 mean(0.05, -0.02, 0.03);
