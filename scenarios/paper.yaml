@@ -59,4 +59,7 @@ estimator:             # [choice] values, paper-notes.md sections 3 and 6
   recognition_threshold: 0.9   # mu_T
   policy: discard              # drop (the paper's), inflate, discard
   anomaly_variance: {gps: 2.2, baro: 2.2, compass: 0.3}   # V of the suspect rows [unit^2]
-  modified_covariance: mixed-no-spread                    # Table 3 step 1.4 reading: own or mixed-no-spread
+  modified_covariance: mixed-no-spread                    # Table 3 step 1.4 reading: mixed-no-spread, own (mixed: off)
+  modified_transition_update: relabel                     # Table 3 step 5: relabel (none: off)
+  stuck_branch: true           # beyond the paper: a "stuck" mode per sensor (false: the paper's 4 modes)
+  stuck_std_ratio: 0.001       # a stuck reading repeats within this fraction of the nominal std [choice]

@@ -82,7 +82,7 @@ nlohmann::json summary_json(const evaluation::CampaignSpec& spec, const std::vec
 int campaign(const CampaignOptions& options) {
   evaluation::CampaignSpec spec;
   spec.scenario = options.scenario;
-  for (const auto& text : options.sets) spec.overrides.push_back(io::parse_override(text));
+  spec.overrides = overrides_of(options.sets);
   for (const auto& text : options.sweeps) spec.sweeps.push_back(evaluation::parse_sweep(text));
   spec.estimators = options.estimators;
   spec.runs = options.runs;

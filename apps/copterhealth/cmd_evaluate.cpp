@@ -17,6 +17,7 @@ namespace copterhealth::cli {
 namespace {
 
 struct EvaluateOptions {
+  std::vector<std::string> sets;  // --set KEY=VALUE scenario overrides
   std::string input;
   std::string estimator = "modified-imm";
   std::string scenario = "paper";
@@ -24,7 +25,7 @@ struct EvaluateOptions {
 };
 
 int evaluate(const EvaluateOptions& options) {
-  const multicopter::Scenario scenario = io::load_scenario(options.scenario);
+  const multicopter::Scenario scenario = io::load_scenario(options.scenario, overrides_of(options.sets));
   auto observer = multicopter::make_observer(options.estimator, scenario);
   if (!observer || options.estimator == "ideal")
     throw InputError("", 0, "--estimator", "unknown estimator '" + options.estimator + "'");
@@ -92,6 +93,7 @@ void add_evaluate_command(CLI::App& app, Action& action) {
   command->add_option("--scenario", options->scenario,
                       "Scenario whose vehicle, noises and estimator settings the model uses")
       ->capture_default_str();
+  command->add_option("--set", options->sets, "Scenario override KEY=VALUE, e.g. estimator.policy=drop (repeatable)");
   command->add_option("--out", options->out, "Output directory, or - to stream flight.csv rows to stdout")
       ->capture_default_str();
   command->callback([&action, options] { action = [options] { return evaluate(*options); }; });

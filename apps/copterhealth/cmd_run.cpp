@@ -19,6 +19,7 @@ namespace copterhealth::cli {
 namespace {
 
 struct RunOptions {
+  std::vector<std::string> sets;  // --set KEY=VALUE scenario overrides
   std::string out = "copterhealth-out";
   std::string scenario = "paper";
   std::optional<std::uint64_t> seed;
@@ -48,7 +49,7 @@ void print_summary(const std::vector<evaluation::EstimatorFlight>& flights) {
 }
 
 int run(const RunOptions& options) {
-  const multicopter::Scenario scenario = io::load_scenario(options.scenario);
+  const multicopter::Scenario scenario = io::load_scenario(options.scenario, overrides_of(options.sets));
   const std::uint64_t seed = options.seed.value_or(scenario.seed);
   const std::filesystem::path out(options.out);
   std::error_code error;
@@ -110,6 +111,7 @@ void add_run_command(CLI::App& app, Action& action) {
   run_command->add_option("--out", options->out, "Output directory")->capture_default_str();
   run_command->add_option("--scenario", options->scenario, "Built-in scenario name or YAML file")
       ->capture_default_str();
+  run_command->add_option("--set", options->sets, "Scenario override KEY=VALUE, e.g. estimator.policy=drop (repeatable)");
   run_command->add_option("--seed", options->seed, "Random seed (default: the scenario's)");
   run_command->add_flag("!--no-figures", options->figures, "Write CSV and JSON only");
   run_command->callback([&action, options] { action = [options] { return run(*options); }; });

@@ -12,6 +12,7 @@ namespace copterhealth::cli {
 namespace {
 
 struct SimulateOptions {
+  std::vector<std::string> sets;  // --set KEY=VALUE scenario overrides
   std::string scenario = "paper";
   std::optional<std::uint64_t> seed;
   std::string observer = "ideal";
@@ -19,7 +20,7 @@ struct SimulateOptions {
 };
 
 int run_simulate(const SimulateOptions& options) {
-  const multicopter::Scenario scenario = io::load_scenario(options.scenario);
+  const multicopter::Scenario scenario = io::load_scenario(options.scenario, overrides_of(options.sets));
   auto observer = multicopter::make_observer(options.observer, scenario);
   if (!observer) throw InputError("", 0, "--observer", "unknown observer '" + options.observer + "'");
   io::AtomicOutputFile out(options.out);
@@ -43,6 +44,7 @@ void add_simulate_command(CLI::App& app, Action& action) {
   CLI::App* simulate = app.add_subcommand("simulate", "Simulate one closed-loop flight and write it as CSV");
   simulate->add_option("--scenario", options->scenario, "Built-in scenario name or YAML file")
       ->capture_default_str();
+  simulate->add_option("--set", options->sets, "Scenario override KEY=VALUE, e.g. estimator.policy=drop (repeatable)");
   simulate->add_option("--seed", options->seed, "Random seed (default: the scenario's)");
   simulate->add_option("--observer", options->observer,
                        "Observer in the loop: " + [] {

@@ -7,6 +7,14 @@
 #include "commands.hpp"
 #include "copterhealth/core/error.hpp"
 
+namespace copterhealth::cli {
+std::vector<io::ScenarioOverride> overrides_of(const std::vector<std::string>& sets) {
+  std::vector<io::ScenarioOverride> overrides;
+  for (const auto& text : sets) overrides.push_back(io::parse_override(text));
+  return overrides;
+}
+}  // namespace copterhealth::cli
+
 int main(int argc, char** argv) {
   using namespace copterhealth;
   CLI::App app{
@@ -20,7 +28,6 @@ int main(int argc, char** argv) {
   cli::add_scenario_command(app, action);
   cli::add_simulate_command(app, action);
   cli::add_health_degree_command(app, action);
-  cli::add_ulog_command(app, action);
   cli::add_imm_command(app, action);
   try {
     app.parse(argc, argv);

@@ -267,9 +267,16 @@ void read_estimator(MapReader map, multicopter::EstimatorSettings& settings) {
     if (!node.IsScalar() || !hybrid::parse(node.Scalar(), settings.policy))
       map.fail(node, map.field("policy"), "expected drop, inflate or discard");
   if (const YAML::Node node = map.take("modified_covariance"))
-    if (!node.IsScalar() || !hybrid::parse(node.Scalar(), settings.modified_covariance) ||
-        settings.modified_covariance == hybrid::CovarianceSetting::mixed)
-      map.fail(node, map.field("modified_covariance"), "expected own or mixed-no-spread");
+    if (!node.IsScalar() || !hybrid::parse(node.Scalar(), settings.modified_covariance))
+      map.fail(node, map.field("modified_covariance"), "expected mixed-no-spread, own or mixed");
+  if (const YAML::Node node = map.take("modified_transition_update"))
+    if (!node.IsScalar() || !hybrid::parse(node.Scalar(), settings.modified_transition_update))
+      map.fail(node, map.field("modified_transition_update"), "expected relabel or none");
+  if (const YAML::Node node = map.take("stuck_branch"))
+    if (!node.IsScalar() || !YAML::convert<bool>::decode(node, settings.stuck_branch))
+      map.fail(node, map.field("stuck_branch"), "expected true or false");
+  settings.stuck_std_ratio = checked(map, "stuck_std_ratio", settings.stuck_std_ratio,
+                                     [](double v) { return v > 0.0 && v < 1.0; }, "in (0, 1)");
   if (map.has("anomaly_variance")) {
     MapReader variances(map.take("anomaly_variance"), map.field("anomaly_variance"), map.file());
     for (std::size_t s = 0; s < multicopter::kSensors.size(); ++s) {

@@ -21,6 +21,7 @@ hybrid::ImmOptions classic_imm_options(const Scenario& scenario) {
 hybrid::ImmOptions modified_imm_options(const Scenario& scenario) {
   hybrid::ImmOptions options = hybrid::modified_imm_options(scenario.estimator.policy);
   options.covariance = scenario.estimator.modified_covariance;
+  options.transition_update = scenario.estimator.modified_transition_update;
   options.recognition_threshold = scenario.estimator.recognition_threshold;
   return options;
 }
@@ -42,37 +43,57 @@ void EkfObserver::snapshot(EstimateSnapshot& out) const {
   single_gaussian_snapshot(filter_.mean(), filter_.covariance(), out);
 }
 
-ImmObserver::ImmObserver(const Scenario& scenario, const hybrid::ImmOptions& options, std::string name)
+template <class Model>
+ImmObserver<Model>::ImmObserver(const Scenario& scenario, const hybrid::ImmOptions& options, std::string name)
     : model_(scenario),
       options_(options),
-      transition_(scenario.estimator.transition),
-      initial_probabilities_(scenario.estimator.initial_probabilities),
+      transition_(Model::transition_matrix(scenario.estimator)),
+      initial_probabilities_(Model::initial_probabilities(scenario.estimator)),
       name_(std::move(name)),
       filter_(model_, options_, transition_, initial_probabilities_, scenario.initial_state,
               scenario.measurement_std.variances().asDiagonal().toDenseMatrix()) {}
 
-void ImmObserver::reset(const State& initial_estimate, const StateCovariance& initial_covariance) {
-  filter_ = hybrid::Imm<ShsModel>(model_, options_, transition_, initial_probabilities_, initial_estimate,
-                                  initial_covariance);
+template <class Model>
+void ImmObserver<Model>::reset(const State& initial_estimate, const StateCovariance& initial_covariance) {
+  filter_ = hybrid::Imm<Model>(model_, options_, transition_, initial_probabilities_, initial_estimate,
+                               initial_covariance);
 }
 
-const State& ImmObserver::step(const ObserverInput& input) {
+template <class Model>
+const State& ImmObserver<Model>::step(const ObserverInput& input) {
   check(filter_.step(input.u, input.y), name());
   return filter_.mean();
 }
 
-void ImmObserver::snapshot(EstimateSnapshot& out) const {
+template <class Model>
+void ImmObserver<Model>::snapshot(EstimateSnapshot& out) const {
+  static_assert(Model::kModeCount <= kMaxMixtureComponents);
   out.mean = filter_.mean();
   out.covariance = filter_.covariance();
-  out.component_count = kHealthStatusCount;
-  for (int j = 0; j < kHealthStatusCount; ++j) {
+  out.component_count = Model::kModeCount;
+  out.status_probabilities.setZero();
+  for (int j = 0; j < Model::kModeCount; ++j) {
     out.weights[j] = filter_.mode_probabilities()[j];
     out.position_means[j] = position(filter_.mode_mean(j));
     out.position_covariances[j] = position_covariance(filter_.mode_covariance(j));
+    out.status_probabilities[static_cast<int>(Model::status_of_mode(j)) - 1] += out.weights[j];
   }
   out.has_status_probabilities = true;
-  out.status_probabilities = filter_.mode_probabilities();
-  out.recognised_status = filter_.recognised_mode() < 0 ? 0 : filter_.recognised_mode() + 1;
+  // Table 2 step 3.3 on the statuses: with the paper's four modes this is the IMM's own
+  // recognition; with the stuck branch a status's two modes count together.
+  int best = 0;
+  const double largest = out.status_probabilities.maxCoeff(&best);
+  out.recognised_status = largest >= options_.recognition_threshold ? best + 1 : 0;
+}
+
+template class ImmObserver<ShsModel>;
+template class ImmObserver<StuckAwareShsModel>;
+
+std::unique_ptr<Observer> make_imm_observer(const Scenario& scenario, const hybrid::ImmOptions& options,
+                                            std::string name) {
+  if (scenario.estimator.stuck_branch)
+    return std::make_unique<ImmObserver<StuckAwareShsModel>>(scenario, options, std::move(name));
+  return std::make_unique<ImmObserver<ShsModel>>(scenario, options, std::move(name));
 }
 
 }  // namespace copterhealth::multicopter

@@ -12,8 +12,8 @@ std::unique_ptr<Observer> make_observer(const std::string& name, const Scenario&
   if (name == "ideal") return std::make_unique<IdealObserver>();
   if (name == "measured") return std::make_unique<MeasuredObserver>(scenario.measurement_std.variances());
   if (name == "ekf") return std::make_unique<EkfObserver>(scenario);
-  if (name == "classic-imm") return std::make_unique<ImmObserver>(scenario, classic_imm_options(scenario), name);
-  if (name == "modified-imm") return std::make_unique<ImmObserver>(scenario, modified_imm_options(scenario), name);
+  if (name == "classic-imm") return make_imm_observer(scenario, classic_imm_options(scenario), name);
+  if (name == "modified-imm") return make_imm_observer(scenario, modified_imm_options(scenario), name);
   return nullptr;
 }
 

@@ -2,27 +2,75 @@
 
 namespace copterhealth::multicopter {
 
-ShsModel::ShsModel(const Scenario& scenario)
+template <bool StuckBranch>
+BasicShsModel<StuckBranch>::BasicShsModel(const Scenario& scenario)
     : vehicle_(scenario.vehicle),
       T_(scenario.T),
       process_noise_(scenario.process_std.variances().asDiagonal()) {
+  const Vector<kMeasurementDim> nominal_variance = scenario.measurement_std.variances();
   ObservationType healthy;
   healthy.H = Matrix<kMeasurementDim, kStateDim>::Identity();
-  healthy.R = scenario.measurement_std.variances().asDiagonal();
+  healthy.R = nominal_variance.asDiagonal();
   healthy.suspect = RowMask<kMeasurementDim>::Constant(false);
   healthy.anomaly_variance = Vector<kMeasurementDim>::Zero();
   healthy.angular = RowMask<kMeasurementDim>::Constant(false);
   healthy.angular[kPhi] = healthy.angular[kTheta] = healthy.angular[kPsi] = true;
+  healthy.has_stuck_rows = false;
+  healthy.stuck = RowMask<kMeasurementDim>::Constant(false);
+  healthy.stuck_variance = Vector<kMeasurementDim>::Ones();
   observations_[mode_of(HealthStatus::healthy)] = healthy;
   for (std::size_t s = 0; s < kSensors.size(); ++s) {
     const Sensor sensor = kSensors[s];
-    ObservationType faulty = healthy;
+    ObservationType noisy = healthy;
     for (StateIndex row : rows_of(sensor)) {
-      faulty.suspect[row] = true;  // eq. (9)-(10): C_j removes the sensor's rows
-      faulty.anomaly_variance[row] = scenario.estimator.anomaly_variance[s];
+      noisy.suspect[row] = true;  // eq. (9)-(10): C_j removes the sensor's rows
+      noisy.anomaly_variance[row] = scenario.estimator.anomaly_variance[s];
     }
-    observations_[mode_of(status_of(sensor))] = faulty;
+    observations_[mode_of(status_of(sensor))] = noisy;
+    if constexpr (StuckBranch) {
+      ObservationType stuck = healthy;
+      stuck.has_stuck_rows = true;
+      for (StateIndex row : rows_of(sensor)) {
+        stuck.stuck[row] = true;
+        const double std = scenario.estimator.stuck_std_ratio * std::sqrt(nominal_variance[row]);
+        stuck.stuck_variance[row] = std * std;
+      }
+      observations_[kHealthStatusCount + s] = stuck;
+    }
   }
 }
+
+template <bool StuckBranch>
+auto BasicShsModel<StuckBranch>::transition_matrix(const EstimatorSettings& settings) -> ModeMatrix {
+  if constexpr (!StuckBranch) {
+    return settings.transition;
+  } else {
+    ModeMatrix pi = ModeMatrix::Zero();
+    for (int a = 0; a < kModeCount; ++a)
+      for (int b = 0; b < kModeCount; ++b) {
+        const int from = static_cast<int>(status_of_mode(a)) - 1, to = static_cast<int>(status_of_mode(b)) - 1;
+        if (a == b) pi(a, b) = settings.transition(from, to);
+        else if (from != to) pi(a, b) = settings.transition(from, to) * (to == 0 ? 1.0 : 0.5);
+      }
+    return pi;
+  }
+}
+
+template <bool StuckBranch>
+auto BasicShsModel<StuckBranch>::initial_probabilities(const EstimatorSettings& settings) -> ModeVector {
+  if constexpr (!StuckBranch) {
+    return settings.initial_probabilities;
+  } else {
+    ModeVector mu;
+    for (int a = 0; a < kModeCount; ++a) {
+      const int status = static_cast<int>(status_of_mode(a)) - 1;
+      mu[a] = settings.initial_probabilities[status] * (status == 0 ? 1.0 : 0.5);
+    }
+    return mu;
+  }
+}
+
+template class BasicShsModel<false>;
+template class BasicShsModel<true>;
 
 }  // namespace copterhealth::multicopter

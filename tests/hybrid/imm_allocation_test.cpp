@@ -3,7 +3,8 @@
 // (operator new, Eigen's aligned_malloc, std::vector), so this file interposes glibc's malloc
 // family for the whole test binary: each function counts the call while a counting window is
 // open and forwards to glibc's own implementation (__libc_*), which free() then releases as
-// usual. Outside a window the counters are inert. Other C libraries: the tests are skipped.
+// usual. Outside a window the counters are inert. Other C libraries, and sanitizer builds (whose
+// allocator must own every block), skip the tests.
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -17,7 +18,11 @@
 #include "copterhealth/hybrid/linear_model.hpp"
 #include "hybrid/test_models.hpp"
 
-#if defined(__GLIBC__)
+#if defined(__GLIBC__) && !defined(__SANITIZE_ADDRESS__)
+#define COPTERHEALTH_COUNT_ALLOCATIONS 1
+#endif
+
+#if defined(COPTERHEALTH_COUNT_ALLOCATIONS)
 namespace {
 std::atomic<bool> counting{false};
 std::atomic<long> allocations{0};
@@ -63,7 +68,7 @@ int posix_memalign(void** pointer, std::size_t alignment, std::size_t size) noex
 namespace copterhealth::hybrid {
 namespace {
 
-#if defined(__GLIBC__)
+#if defined(COPTERHEALTH_COUNT_ALLOCATIONS)
 constexpr bool kCanCountAllocations = true;
 #else
 constexpr bool kCanCountAllocations = false;
@@ -72,7 +77,7 @@ constexpr bool kCanCountAllocations = false;
 /// The number of allocations made by `work` (-1 where they cannot be counted).
 template <class Work>
 long allocations_during(Work&& work) {
-#if defined(__GLIBC__)
+#if defined(COPTERHEALTH_COUNT_ALLOCATIONS)
   allocations.store(0);
   counting.store(true);
   work();
@@ -86,7 +91,7 @@ long allocations_during(Work&& work) {
 
 TEST(ImmAllocation, TheCounterSeesAllocations) {
   // Without this, a zero below could mean the interposition is not in effect.
-  if (!kCanCountAllocations) GTEST_SKIP() << "allocation counting needs glibc";
+  if (!kCanCountAllocations) GTEST_SKIP() << "allocation counting needs glibc and no sanitizer";
   void* volatile raw = nullptr;
   volatile double sum = 0.0;
   EXPECT_GE(allocations_during([&] {
@@ -101,7 +106,7 @@ TEST(ImmAllocation, TheCounterSeesAllocations) {
 }
 
 TEST(ImmAllocation, FixedSizeLinearImmCycleDoesNotAllocate) {
-  if (!kCanCountAllocations) GTEST_SKIP() << "allocation counting needs glibc";
+  if (!kCanCountAllocations) GTEST_SKIP() << "allocation counting needs glibc and no sanitizer";
   const auto modes = testing::random_linear_modes(12, 12, 4, 31);
   const Eigen::MatrixXd Pi = testing::sticky_transition(4, 0.95);
   const std::vector<Eigen::VectorXd> dynamic_measurements = testing::simulate_linear(modes, Pi, 100, 37);
@@ -121,7 +126,7 @@ TEST(ImmAllocation, FixedSizeLinearImmCycleDoesNotAllocate) {
 TEST(ImmAllocation, SuspectRowsMissingReadingsAndDiscardPolicyDoNotAllocate) {
   // The discard policy's second factorisation, masking of suspect and missing rows, angle
   // wrapping, a nonlinear transition.
-  if (!kCanCountAllocations) GTEST_SKIP() << "allocation counting needs glibc";
+  if (!kCanCountAllocations) GTEST_SKIP() << "allocation counting needs glibc and no sanitizer";
   const testing::SensorFaultModel model;
   const testing::SensorFaultFlight flight = testing::simulate_sensor_faults(model, 1000, 41, 0.1);
   for (const ObservationPolicy policy : {ObservationPolicy::drop, ObservationPolicy::inflate, ObservationPolicy::discard}) {

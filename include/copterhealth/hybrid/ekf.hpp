@@ -145,10 +145,15 @@ void ekf_predict(const Model& model, int mode, const typename Model::Input& u,
 ///   inflate  kept, with R + V, in both;
 ///   discard  removed from the update; the likelihood keeps every row with a reading, using
 ///            S + diag(V on the suspect rows) (so it equals the inflate likelihood).
+///
+/// Rows the mode explains as stuck (Observation::has_stuck_rows) leave the update and the
+/// Gaussian part of the likelihood; each adds log N(y_i - previous_i; 0, stuck_variance_i) when
+/// `previous_reading` has a value for it (the last fresh reading of that row).
 template <HybridModel Model>
 UpdateReport ekf_update(const Model& model, int mode, ObservationPolicy policy,
                         const typename Model::Measurement& y, typename Model::State& x,
-                        Covariance<Model::kStateDim>& P) {
+                        Covariance<Model::kStateDim>& P,
+                        const typename Model::Measurement* previous_reading = nullptr) {
   constexpr int N = Model::kStateDim;
   constexpr int M = Model::kMeasurementDim;
   const auto& observation = model.observation(mode);
@@ -160,8 +165,20 @@ UpdateReport ekf_update(const Model& model, int mode, ObservationPolicy policy,
     has_reading[i] = !std::isnan(y[i]);
     if (has_reading[i] && observation.angular[i]) residual[i] = wrap_to_pi(residual[i]);
   }
-  const RowMask<M> suspect_reading = has_reading && observation.suspect;
   const RowMask<M> no_rows = RowMask<M>::Constant(m, false);
+  // A stuck row's reading carries no information on the state: from here on it counts as absent.
+  double stuck_log_likelihood = 0.0;
+  if (observation.has_stuck_rows) {
+    for (Eigen::Index i = 0; i < m; ++i) {
+      if (!has_reading[i] || !observation.stuck[i]) continue;
+      has_reading[i] = false;
+      if (previous_reading == nullptr || std::isnan((*previous_reading)[i])) continue;
+      const double change = y[i] - (*previous_reading)[i];
+      const double variance = observation.stuck_variance[i];
+      stuck_log_likelihood -= 0.5 * (change * change / variance + std::log(2.0 * std::numbers::pi * variance));
+    }
+  }
+  const RowMask<M> suspect_reading = has_reading && observation.suspect;
 
   detail::MaskedInnovation<N, M> update;
   if (policy == ObservationPolicy::inflate)
@@ -197,6 +214,7 @@ UpdateReport ekf_update(const Model& model, int mode, ObservationPolicy policy,
     report.likelihood_rows = update.rows;
     report.log_likelihood = detail::gaussian_log_density(S_factor, update.residual, update.rows);
   }
+  report.log_likelihood += stuck_log_likelihood;
   if (!std::isfinite(report.log_likelihood)) {
     report.status = FilterStatus::non_finite;
     report.log_likelihood = -std::numeric_limits<double>::infinity();
@@ -219,9 +237,10 @@ UpdateReport ekf_update(const Model& model, int mode, ObservationPolicy policy,
 template <HybridModel Model>
 UpdateReport ekf_cycle(const Model& model, int mode, ObservationPolicy policy,
                        const typename Model::Input& u, const typename Model::Measurement& y,
-                       typename Model::State& x, Covariance<Model::kStateDim>& P) {
+                       typename Model::State& x, Covariance<Model::kStateDim>& P,
+                       const typename Model::Measurement* previous_reading = nullptr) {
   ekf_predict(model, mode, u, x, P);
-  return ekf_update(model, mode, policy, y, x, P);
+  return ekf_update(model, mode, policy, y, x, P, previous_reading);
 }
 
 /// The single-mode EKF: the paper's SCS baseline, which assumes one mode (normally the healthy

@@ -81,7 +81,8 @@ class Imm {
         mixed_x_(x_),
         mixed_P_(P_),
         fused_x_(x0),
-        fused_P_(P0) {
+        fused_P_(P0),
+        last_reading_(Measurement::Constant(model_.measurement_dim(), std::numeric_limits<double>::quiet_NaN())) {
     check_arguments(initial_mode_probabilities, x0, P0);
     mu_ = initial_mode_probabilities / initial_mode_probabilities.sum();
     log_mu_ = mu_.array().log().matrix();
@@ -101,6 +102,9 @@ class Imm {
   FilterStatus step(const Input& u, const Measurement& y) {
     interact();
     filter(u, y);
+    // The last fresh reading of every row, for modes that explain a row as stuck.
+    for (Eigen::Index i = 0; i < y.size(); ++i)
+      if (!std::isnan(y[i])) last_reading_[i] = y[i];
     update_mode_probabilities();
     fuse();
     recognise_mode();
@@ -197,7 +201,7 @@ class Imm {
       const std::size_t jj = index(j);
       x_[jj] = mixed_x_[jj];
       P_[jj] = mixed_P_[jj];
-      const UpdateReport report = ekf_cycle(model_, j, options_.policy, u, y, x_[jj], P_[jj]);
+      const UpdateReport report = ekf_cycle(model_, j, options_.policy, u, y, x_[jj], P_[jj], &last_reading_);
       log_likelihood_[j] = report.log_likelihood;  // -inf on failure: the mode is not believed
       if (report.status != FilterStatus::ok && status_ == FilterStatus::ok) status_ = report.status;
     }
@@ -272,6 +276,7 @@ class Imm {
   PerMode<StateCovariance, kModeCount> mixed_P_;
   State fused_x_;
   StateCovariance fused_P_;
+  Measurement last_reading_;         // last fresh (non-NaN) reading of each row; NaN before any
   int recognised_mode_ = -1;
   int last_recognised_mode_ = 0;  // q(k-1) of Table 3 step 5.1
   FilterStatus status_ = FilterStatus::ok;

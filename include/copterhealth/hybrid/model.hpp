@@ -54,6 +54,13 @@ struct Observation {
   Vector<M> anomaly_variance;
   /// Rows whose residual is an angle: wrapped into (-pi, pi] before use.
   RowMask<M> angular;
+  /// A stuck sensor (beyond the paper; docs/stuck-sensors.md): in this mode the rows `stuck`
+  /// repeat their previous fresh reading, y_i(k) = y_i(k-1) + N(0, stuck_variance_i). They do
+  /// not move the state, and the likelihood scores y_i(k) - y_i(k-1) instead of the residual.
+  /// `stuck` and `stuck_variance` are read only when has_stuck_rows is set.
+  bool has_stuck_rows = false;
+  RowMask<M> stuck;
+  Vector<M> stuck_variance;
 };
 
 /// The concept every hybrid model implements. Sizes may be Eigen::Dynamic (JSON model).

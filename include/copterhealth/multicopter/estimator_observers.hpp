@@ -2,6 +2,7 @@
 // model (the SCS baseline) and the classic and modified IMM on the SHS model.
 #pragma once
 
+#include <memory>
 #include <string>
 
 #include "copterhealth/hybrid/ekf.hpp"
@@ -25,7 +26,11 @@ class EkfObserver final : public Observer {
   hybrid::Ekf<ShsModel> filter_;
 };
 
-/// The SHS-based observer: an IMM over q1..q4, classic (Table 2) or modified (Table 3).
+/// The SHS-based observer: an IMM over the health statuses, classic (Table 2) or modified
+/// (Table 3), on the paper's four modes (ShsModel) or with the stuck branch (StuckAwareShsModel).
+/// It reports the statuses' probabilities (the sums over each status's modes) and recognises a
+/// status when its probability reaches mu_T.
+template <class Model>
 class ImmObserver final : public Observer {
  public:
   ImmObserver(const Scenario& scenario, const hybrid::ImmOptions& options, std::string name);
@@ -33,16 +38,20 @@ class ImmObserver final : public Observer {
   void reset(const State& initial_estimate, const StateCovariance& initial_covariance) override;
   const State& step(const ObserverInput& input) override;
   void snapshot(EstimateSnapshot& out) const override;
-  const hybrid::Imm<ShsModel>& filter() const { return filter_; }
+  const hybrid::Imm<Model>& filter() const { return filter_; }
 
  private:
-  ShsModel model_;
+  Model model_;
   hybrid::ImmOptions options_;
-  Matrix<kHealthStatusCount, kHealthStatusCount> transition_;
-  Vector<kHealthStatusCount> initial_probabilities_;
+  typename Model::ModeMatrix transition_;
+  typename Model::ModeVector initial_probabilities_;
   std::string name_;
-  hybrid::Imm<ShsModel> filter_;
+  hybrid::Imm<Model> filter_;
 };
+
+/// The IMM observer the scenario asks for (with or without the stuck branch).
+std::unique_ptr<Observer> make_imm_observer(const Scenario& scenario, const hybrid::ImmOptions& options,
+                                            std::string name);
 
 /// The options of the classic and modified IMM that a scenario's estimator settings select.
 hybrid::ImmOptions classic_imm_options(const Scenario& scenario);

@@ -48,8 +48,15 @@ struct EstimatorSettings {
   hybrid::ObservationPolicy policy = hybrid::ObservationPolicy::discard;
   /// Anomaly variance V of each sensor's suspect rows (inflate and discard policies) [unit^2].
   std::array<double, 3> anomaly_variance = {2.2, 2.2, 0.3};  // gps, baro, compass
-  /// Table 3 step 1.4 reading used by the modified IMM.
+  /// The modified IMM's two modifications (Table 3 steps 1.4 and 5), switchable one at a time:
+  /// `mixed` and `none` give back the classic IMM.
   hybrid::CovarianceSetting modified_covariance = hybrid::CovarianceSetting::mixed_no_spread;
+  hybrid::TransitionUpdate modified_transition_update = hybrid::TransitionUpdate::relabel;
+  /// The stuck branch of the IMMs (beyond the paper, docs/stuck-sensors.md); false: the paper's
+  /// four modes only.
+  bool stuck_branch = true;
+  /// Standard deviation of a stuck reading's repetition, relative to the nominal one [choice].
+  double stuck_std_ratio = 1e-3;
 
   EstimatorSettings();
 };

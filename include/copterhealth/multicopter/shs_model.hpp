@@ -1,7 +1,12 @@
-// The SHS-based multicopter model of section 2.2.2 as a hybrid::HybridModel: four health
-// statuses q1..q4 sharing the plant f of eq. (4) and the noise Q (eq. 7), differing only in
-// which measurement rows they trust (eq. 8-10). In mode q_j the rows of the sensor at fault are
-// suspect; the filter's ObservationPolicy decides what that means.
+// The SHS-based multicopter model of section 2.2.2 as a hybrid::HybridModel: the health
+// statuses q1..q4 share the plant f of eq. (4) and the noise Q (eq. 7) and differ only in which
+// measurement rows they trust (eq. 8-10). In the mode of a faulty sensor its rows are suspect;
+// the filter's ObservationPolicy decides what that means.
+//
+// With the stuck branch (beyond the paper, docs/stuck-sensors.md) each anomaly status has two
+// modes: its "noisy" mode (the paper's) and a "stuck" mode in which the sensor's rows repeat
+// their previous reading. Modes 0..3 are q1..q4 as in the paper; modes 4, 5, 6 are the stuck
+// GPS, barometer and compass, whose status is q2, q3, q4.
 //
 // The transition uses the applied input u(k) as a known input (Table 1: the observer sees the
 // controller's output), so f_j(x, u) = x + T G(x, u) in every mode.
@@ -15,19 +20,22 @@
 
 namespace copterhealth::multicopter {
 
-class ShsModel {
+template <bool StuckBranch>
+class BasicShsModel {
  public:
   static constexpr int kStateDim = multicopter::kStateDim;
   static constexpr int kMeasurementDim = multicopter::kStateDim;  // C = I12
-  static constexpr int kModeCount = kHealthStatusCount;
+  static constexpr int kModeCount = StuckBranch ? 7 : kHealthStatusCount;
   using State = multicopter::State;
   using Input = multicopter::Input;
   using Measurement = multicopter::Measurement;
   using ObservationType = hybrid::Observation<kStateDim, kMeasurementDim>;
+  using ModeMatrix = Matrix<kModeCount, kModeCount>;
+  using ModeVector = Vector<kModeCount>;
 
   /// The model the scenario's estimators use: its vehicle, T, Q, nominal R and the anomaly
   /// variances V of its estimator settings.
-  explicit ShsModel(const Scenario& scenario);
+  explicit BasicShsModel(const Scenario& scenario);
 
   int state_dim() const { return kStateDim; }
   int measurement_dim() const { return kMeasurementDim; }
@@ -39,8 +47,19 @@ class ShsModel {
     return euler_step_jacobian(vehicle_, T_, x, u);
   }
   const StateCovariance& process_noise(int) const { return process_noise_; }
-  /// Mode 0 is q1 (healthy), 1 q2 (GPS), 2 q3 (barometer), 3 q4 (compass).
   const ObservationType& observation(int mode) const { return observations_[static_cast<std::size_t>(mode)]; }
+
+  /// The health status of a mode.
+  static constexpr HealthStatus status_of_mode(int mode) {
+    return static_cast<HealthStatus>(mode < kHealthStatusCount ? mode + 1 : mode - kHealthStatusCount + 2);
+  }
+
+  /// Pi(0) and mu(0) over the modes, from the scenario's over the statuses: without the stuck
+  /// branch they are the same; with it, a move into an anomaly status goes to either of its two
+  /// modes with equal probability, a mode stays with the status's own probability, and the two
+  /// modes of one status do not exchange directly ([choice], docs/stuck-sensors.md).
+  static ModeMatrix transition_matrix(const EstimatorSettings& settings);
+  static ModeVector initial_probabilities(const EstimatorSettings& settings);
 
  private:
   VehicleParameters vehicle_;
@@ -49,10 +68,13 @@ class ShsModel {
   std::array<ObservationType, kModeCount> observations_;
 };
 
-static_assert(hybrid::HybridModel<ShsModel>);
+using ShsModel = BasicShsModel<false>;
+using StuckAwareShsModel = BasicShsModel<true>;
 
-/// The 0-based mode of the model for a health status, and back.
+static_assert(hybrid::HybridModel<ShsModel>);
+static_assert(hybrid::HybridModel<StuckAwareShsModel>);
+
+/// The 0-based mode of the paper's model for a health status.
 constexpr int mode_of(HealthStatus status) { return static_cast<int>(status) - 1; }
-constexpr HealthStatus status_of_mode(int mode) { return static_cast<HealthStatus>(mode + 1); }
 
 }  // namespace copterhealth::multicopter
