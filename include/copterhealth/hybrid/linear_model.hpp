@@ -49,7 +49,8 @@ class BasicLinearJumpMarkovModel {
         throw std::invalid_argument("linear model: mode " + std::to_string(j) + " has inconsistent sizes");
       modes_[j] = {mode.F, mode.Q,
                    {mode.H, mode.R, RowMask<MeasurementDim>::Constant(m, false), Vector<MeasurementDim>::Zero(m),
-                    RowMask<MeasurementDim>::Constant(m, false)}};
+                    RowMask<MeasurementDim>::Constant(m, false), /*has_stuck_rows=*/false,
+                    RowMask<MeasurementDim>::Constant(m, false), Vector<MeasurementDim>::Ones(m)}};
     }
   }
 
