@@ -1,9 +1,9 @@
 // Gaussian probabilities of the health set (paper eq. 11, 13-14). The methods and their
-// error bounds are derived in docs/health-degree.md; the section numbers below follow it.
+// error bounds are derived in docs/health-degree.md ("docs N" below are its sections).
 //
 // Everything is computed in units of eps: x = (p - center) / eps ~ N(d, S), S = cov / eps^2,
 // and the health set becomes the unit ball or the unit cube. Both are convex, which the
-// quadrature relies on (section 4): the Gaussian measure of the sections of a convex set is
+// quadrature relies on (docs 3.3): the Gaussian measure of the sections of a convex set is
 // log-concave (Prekopa-Leindler), so every integrand below is a standard normal density
 // times a log-concave function.
 #include "copterhealth/health/region_probability.hpp"
@@ -120,7 +120,7 @@ double chi_square_upper_tail(int dof, double x) {
 }
 
 // ---------------------------------------------------------------------------------------
-// 2. Quadrature of a standard normal density times a log-concave function (docs 4.1)
+// 2. Quadrature of a standard normal density times a log-concave function (docs 3.3)
 // ---------------------------------------------------------------------------------------
 
 struct Estimate {
@@ -323,7 +323,7 @@ double section_mode(const ReducedBall& ball, int first, double slack) {
   return -ball.offset[first] * mu * ball.sigma[first] / (1.0 + mu * variance);
 }
 
-/// Section 3.3: nested quadrature over z_0 (.. z_{dims-2}), erfc in the innermost
+/// Docs section 3.3: nested quadrature over z_0 (.. z_{dims-2}), erfc in the innermost
 /// coordinate (the largest sigma). `slack` = 1 - sum over the remaining coordinates of b_i^2
 /// minus what the outer coordinates used.
 Estimate ball_quadrature(const ReducedBall& ball, int coordinate, double slack) {
@@ -350,7 +350,7 @@ Estimate ball_quadrature(const ReducedBall& ball, int coordinate, double slack) 
 // 2 ns a term); beyond, the quadrature takes over.
 constexpr int kRubenMaxTerms = 4000;
 
-/// Section 3.2: Ruben (1962), P(Q <= 1) for Q = sum_i lambda_i (z_i + delta_i)^2, as the
+/// Docs section 3.2: Ruben (1962), P(Q <= 1) for Q = sum_i lambda_i (z_i + delta_i)^2, as the
 /// mixture sum_k a_k P(chi^2_{n+2k} <= 1/beta), beta = lambda_min, whose weights a_k >= 0
 /// sum to 1. Truncated after K terms the remainder lies in [0, (1 - sum_{k<K} a_k) F_{n+2K}].
 /// Empty when K would exceed kRubenMaxTerms. The dimension n is a template parameter so that
@@ -459,7 +459,7 @@ std::optional<Estimate> ruben_series(const ReducedBall& ball) {
 }
 
 // ---------------------------------------------------------------------------------------
-// 4. Box (docs section 5): the cube |x_i| <= 1 in whitened coordinates x = d + W z
+// 4. Box (docs section 4): the cube |x_i| <= 1, sequentially or in whitened coordinates
 // ---------------------------------------------------------------------------------------
 
 /// { z in R^Dim : A z <= c }: the six faces of the cube.
@@ -591,7 +591,7 @@ Estimate polyhedron_probability(const Polytope<3>& polyhedron) {
   return result;
 }
 
-/// Section 5.1: sequential conditioning x = d + L z with S = L L^T (Cholesky). Coordinate i
+/// Docs section 4: sequential conditioning x = d + L z with S = L L^T (Cholesky). Coordinate i
 /// then depends on z_0..z_i only, so each level's range comes from one pair of faces and the
 /// integrands have no kinks: one window per level. For well-conditioned S only (the caller
 /// checks), since 1/L_ii sets how steep the inner integrands are.
@@ -618,7 +618,7 @@ Estimate box_sequential(const Matrix3& L, const Vector3& d) {
 }
 
 // The sequential form is used when every conditional variance L_ii^2 is at least this
-// fraction of the marginal S_ii; nearer singular, the whitened polytope (section 5.2).
+// fraction of the marginal S_ii; nearer singular, the whitened polytope (docs section 4).
 constexpr double kSequentialConditioning = 1e-4;
 
 // ---------------------------------------------------------------------------------------
@@ -700,7 +700,7 @@ ProbabilityEstimate ball_probability_estimate(const Vector3& mean, const Matrix3
   const PrincipalAxes principal = principal_axes("ball_probability", mean, cov, center, eps);
   const Vector3 offset = principal.axes.transpose() * principal.mean;
 
-  // Zero-variance directions are constants: they use up part of the radius (section 3.1).
+  // Zero-variance directions are constants: they use up part of the radius (docs 3.1).
   double radius_squared = 1.0;
   ReducedBall ball;
   for (int i = 0; i < 3; ++i) {
@@ -729,7 +729,7 @@ ProbabilityEstimate ball_probability_estimate(const Vector3& mean, const Matrix3
   }
 
   // Rigorous bounds from the balls around the mean inside and outside the unit ball
-  // (section 3.4): when they settle the answer to half an ulp, they are the answer.
+  // (docs 3.4): when they settle the answer to half an ulp, they are the answer.
   const double distance = std::sqrt(offset_squared);
   const double largest_variance = ball.sigma[ball.dims - 1] * ball.sigma[ball.dims - 1];
   if (distance < 1.0) {
@@ -779,7 +779,7 @@ ProbabilityEstimate box_probability_estimate(const Vector3& mean, const Matrix3&
     }
   }
   // x = d + W z with W = V_r diag(sqrt(lambda_r)) over the r positive variances, ascending:
-  // the largest is innermost, where it is integrated exactly (section 5).
+  // the largest is innermost, where it is integrated exactly (docs section 4).
   Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, 3> whitening(3, 0);
   for (int i = 0; i < 3; ++i) {
     if (principal.variance[i] == 0.0) continue;

@@ -10,8 +10,9 @@
 //
 // Methods and error bounds are in docs/health-degree.md: the ball uses Ruben's series
 // (rigorous truncation bound) when it converges quickly and a nested Gauss-Kronrod
-// quadrature otherwise; the box is an exact product for a diagonal covariance and the same
-// nested quadrature otherwise. Results are in [0, 1], never NaN for valid arguments.
+// quadrature otherwise; the box is an exact product for a diagonal covariance and a nested
+// quadrature otherwise (sequential conditioning, or whitened coordinates when nearly
+// singular). Results are in [0, 1], never NaN for valid arguments.
 #pragma once
 
 #include <span>
