@@ -24,6 +24,7 @@ void add_campaign_command(CLI::App& app, Action& action);
 void add_scenario_command(CLI::App& app, Action& action);
 void add_simulate_command(CLI::App& app, Action& action);
 void add_health_degree_command(CLI::App& app, Action& action);
+void add_ulog_command(CLI::App& app, Action& action);
 void add_imm_command(CLI::App& app, Action& action);
 
 }  // namespace copterhealth::cli

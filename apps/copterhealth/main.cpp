@@ -28,6 +28,7 @@ int main(int argc, char** argv) {
   cli::add_scenario_command(app, action);
   cli::add_simulate_command(app, action);
   cli::add_health_degree_command(app, action);
+  cli::add_ulog_command(app, action);
   cli::add_imm_command(app, action);
   try {
     app.parse(argc, argv);
