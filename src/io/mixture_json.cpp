@@ -5,7 +5,6 @@
 #include <initializer_list>
 #include <iostream>
 #include <iterator>
-#include <set>
 
 #include <Eigen/Eigenvalues>
 #include <nlohmann/json.hpp>
@@ -87,7 +86,6 @@ class Validator {
 
   const std::string& source_;
 };
-
 
 }  // namespace
 
