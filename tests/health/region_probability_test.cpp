@@ -213,15 +213,15 @@ TEST(BallProbability, TinyEigenvalueBehavesAsRankTwo) {
               isotropic_reference(2, 4e-3, m.squaredNorm(), 0.3), 1e-13);
 }
 
-TEST(BallProbability, NearlySingularAnisotropicMatchesSphericalCubature) {
+TEST(BallProbability, NearlySingularAnisotropicMatchesConditionalCubature) {
   // Condition numbers 1e3 and 1e5 with the mean off-centre: the quadrature path.
   const Matrix3 axes = rotation(0.3, 0.9, -0.4);
   for (const double smallest : {1e-5, 1e-7}) {
     const Matrix3 cov = axes * Vector3(smallest, 3e-3, 1e-2).asDiagonal() * axes.transpose();
     const Vector3 mean = axes * Vector3(0.02, 0.1, -0.15);
     const ProbabilityEstimate actual = ball_probability_estimate(mean, cov, Vector3::Zero(), 0.3);
-    // The spherical cubature cannot resolve the thin direction: compare with the conditional
-    // cubature in principal axes instead (thin axis innermost there).
+    // A spherical cubature cannot resolve the thin direction; the conditional cubature in
+    // principal axes takes it innermost, in closed form.
     // Principal axes in the order (1e-2, 3e-3, smallest): the thin one innermost.
     const Vector3 principal_mean = axes.transpose() * mean / 0.3;
     const Reference expected =
