@@ -59,8 +59,8 @@ struct Observation {
   /// not move the state, and the likelihood scores y_i(k) - y_i(k-1) instead of the residual.
   /// `stuck` and `stuck_variance` are read only when has_stuck_rows is set.
   bool has_stuck_rows = false;
-  RowMask<M> stuck;
-  Vector<M> stuck_variance;
+  RowMask<M> stuck = RowMask<M>::Constant(M == Eigen::Dynamic ? 0 : M, false);
+  Vector<M> stuck_variance = Vector<M>::Ones(M == Eigen::Dynamic ? 0 : M);
 };
 
 /// The concept every hybrid model implements. Sizes may be Eigen::Dynamic (JSON model).
