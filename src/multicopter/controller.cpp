@@ -1,16 +1,10 @@
 #include "copterhealth/multicopter/controller.hpp"
 
 #include <cmath>
-#include <numbers>
+
+#include "copterhealth/core/angle.hpp"
 
 namespace copterhealth::multicopter {
-
-double wrap_angle(double angle) {
-  constexpr double kTwoPi = 2.0 * std::numbers::pi;
-  double wrapped = std::remainder(angle, kTwoPi);  // in [-pi, pi]
-  if (wrapped <= -std::numbers::pi) wrapped += kTwoPi;
-  return wrapped;
-}
 
 Input control(const VehicleParameters& vehicle, const ControllerGains& gains, const State& estimate,
               const Setpoint& setpoint) {
@@ -27,7 +21,7 @@ Input control(const VehicleParameters& vehicle, const ControllerGains& gains, co
            vehicle.mass * vehicle.g;
   u[kUphi] = gains.kpphi * (phi_d - estimate[kPhi]) - gains.kdphi * estimate[kWphi];
   u[kUtheta] = gains.kptheta * (theta_d - estimate[kTheta]) - gains.kdtheta * estimate[kWtheta];
-  u[kUpsi] = gains.kppsi * wrap_angle(setpoint.psi - estimate[kPsi]) - gains.kdpsi * estimate[kWpsi];
+  u[kUpsi] = gains.kppsi * wrap_to_pi(setpoint.psi - estimate[kPsi]) - gains.kdpsi * estimate[kWpsi];
   return u;
 }
 

@@ -4,6 +4,7 @@
 
 #include <numbers>
 
+#include "copterhealth/core/angle.hpp"
 #include "copterhealth/io/scenario_file.hpp"
 #include "copterhealth/multicopter/simulator.hpp"
 
@@ -75,8 +76,8 @@ TEST(Controller, YawErrorTakesTheShortWay) {
   x[kPsi] = std::numbers::pi - 0.1;                            // just short of +pi
   const Input u = control(vehicle, gains, x, {Vector3(0, 0, -5), -std::numbers::pi + 0.1});  // just past -pi
   EXPECT_NEAR(u[kUpsi], gains.kppsi * 0.2, 1e-12);            // +0.2 rad, not -6.08 rad
-  EXPECT_NEAR(wrap_angle(3 * std::numbers::pi), std::numbers::pi, 1e-12);
-  EXPECT_NEAR(wrap_angle(-std::numbers::pi), std::numbers::pi, 1e-12);
+  EXPECT_NEAR(wrap_to_pi(3 * std::numbers::pi), std::numbers::pi, 1e-12);
+  EXPECT_NEAR(wrap_to_pi(-std::numbers::pi), std::numbers::pi, 1e-12);
 }
 
 }  // namespace

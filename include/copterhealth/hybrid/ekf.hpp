@@ -23,6 +23,7 @@
 
 #include <Eigen/Cholesky>
 
+#include "copterhealth/core/angle.hpp"
 #include "copterhealth/hybrid/model.hpp"
 #include "copterhealth/hybrid/options.hpp"
 
@@ -55,11 +56,7 @@ struct UpdateReport {
   int likelihood_rows = 0;  // rows of y scored by the likelihood (m_used of its 2 pi constant)
 };
 
-/// An angle [rad] wrapped into (-pi, pi].
-inline double wrap_to_pi(double angle) {
-  const double wrapped = std::remainder(angle, 2.0 * std::numbers::pi);  // in [-pi, pi]
-  return wrapped <= -std::numbers::pi ? wrapped + 2.0 * std::numbers::pi : wrapped;
-}
+using copterhealth::wrap_to_pi;  // angular residuals (core/angle.hpp)
 
 namespace detail {
 

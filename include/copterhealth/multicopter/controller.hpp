@@ -18,7 +18,4 @@ struct Setpoint {
 Input control(const VehicleParameters& vehicle, const ControllerGains& gains, const State& estimate,
               const Setpoint& setpoint);
 
-/// Wrap an angle into (-pi, pi].
-double wrap_angle(double angle);
-
 }  // namespace copterhealth::multicopter
