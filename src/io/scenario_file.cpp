@@ -277,6 +277,11 @@ void read_estimator(MapReader map, multicopter::EstimatorSettings& settings) {
       map.fail(node, map.field("stuck_branch"), "expected true or false");
   settings.stuck_std_ratio = checked(map, "stuck_std_ratio", settings.stuck_std_ratio,
                                      [](double v) { return v > 0.0 && v < 1.0; }, "in (0, 1)");
+  if (const YAML::Node node = map.take("measurement_units")) {
+    const auto units = node.IsScalar() ? multicopter::parse_measurement_units(node.Scalar()) : std::nullopt;
+    if (!units) map.fail(node, map.field("measurement_units"), "expected si or cm-deg");
+    settings.measurement_units = *units;
+  }
   if (map.has("anomaly_variance")) {
     MapReader variances(map.take("anomaly_variance"), map.field("anomaly_variance"), map.file());
     for (std::size_t s = 0; s < multicopter::kSensors.size(); ++s) {

@@ -35,7 +35,7 @@ void EkfObserver::reset(const State& initial_estimate, const StateCovariance& in
 }
 
 const State& EkfObserver::step(const ObserverInput& input) {
-  check(filter_.step(input.u, input.y), name());
+  check(filter_.step(input.u, filter_.model().to_measurement_units(input.y)), name());
   return filter_.mean();
 }
 
@@ -61,7 +61,7 @@ void ImmObserver<Model>::reset(const State& initial_estimate, const StateCovaria
 
 template <class Model>
 const State& ImmObserver<Model>::step(const ObserverInput& input) {
-  check(filter_.step(input.u, input.y), name());
+  check(filter_.step(input.u, model_.to_measurement_units(input.y)), name());
   return filter_.mean();
 }
 

@@ -1,6 +1,7 @@
 #include "copterhealth/multicopter/scenario.hpp"
 
 #include <cmath>
+#include <numbers>
 
 namespace copterhealth::multicopter {
 
@@ -11,6 +12,28 @@ Vector<kStateDim> BlockDeviations::variances() const {
   attitude(v).setConstant(angle * angle);
   rates(v).setConstant(rate * rate);
   return v;
+}
+
+std::string_view to_string(MeasurementUnits units) {
+  return units == MeasurementUnits::si ? "si" : "cm-deg";
+}
+
+std::optional<MeasurementUnits> parse_measurement_units(std::string_view text) {
+  if (text == "si") return MeasurementUnits::si;
+  if (text == "cm-deg") return MeasurementUnits::centimetre_degree;
+  return std::nullopt;
+}
+
+Vector<kStateDim> measurement_scale(MeasurementUnits units) {
+  Vector<kStateDim> scale = Vector<kStateDim>::Ones();
+  if (units == MeasurementUnits::centimetre_degree) {
+    const double degrees_per_radian = 180.0 / std::numbers::pi;
+    multicopter::position(scale).setConstant(100.0);
+    multicopter::velocity(scale).setConstant(100.0);
+    attitude(scale).setConstant(degrees_per_radian);
+    rates(scale).setConstant(degrees_per_radian);
+  }
+  return scale;
 }
 
 EstimatorSettings::EstimatorSettings() {

@@ -1,20 +1,28 @@
 #include "copterhealth/multicopter/shs_model.hpp"
 
+#include <cmath>
+#include <numbers>
+
 namespace copterhealth::multicopter {
 
 template <bool StuckBranch>
 BasicShsModel<StuckBranch>::BasicShsModel(const Scenario& scenario)
     : vehicle_(scenario.vehicle),
       T_(scenario.T),
-      process_noise_(scenario.process_std.variances().asDiagonal()) {
-  const Vector<kMeasurementDim> nominal_variance = scenario.measurement_std.variances();
+      process_noise_(scenario.process_std.variances().asDiagonal()),
+      measurement_scale_(multicopter::measurement_scale(scenario.estimator.measurement_units)) {
+  // Everything below is in SI units and then expressed in the measurement units: y = D y_SI
+  // with D = diag(measurement_scale_), so H = D, R = D R_SI D, V = D^2 V_SI.
+  const Vector<kMeasurementDim> squared_scale = measurement_scale_.cwiseAbs2();
+  const Vector<kMeasurementDim> nominal_variance = scenario.measurement_std.variances().cwiseProduct(squared_scale);
   ObservationType healthy;
-  healthy.H = Matrix<kMeasurementDim, kStateDim>::Identity();
+  healthy.H = measurement_scale_.asDiagonal();
   healthy.R = nominal_variance.asDiagonal();
   healthy.suspect = RowMask<kMeasurementDim>::Constant(false);
   healthy.anomaly_variance = Vector<kMeasurementDim>::Zero();
   healthy.angular = RowMask<kMeasurementDim>::Constant(false);
   healthy.angular[kPhi] = healthy.angular[kTheta] = healthy.angular[kPsi] = true;
+  healthy.full_turn = 2.0 * std::numbers::pi * measurement_scale_[kPsi];
   healthy.has_stuck_rows = false;
   healthy.stuck = RowMask<kMeasurementDim>::Constant(false);
   healthy.stuck_variance = Vector<kMeasurementDim>::Ones();
@@ -24,7 +32,7 @@ BasicShsModel<StuckBranch>::BasicShsModel(const Scenario& scenario)
     ObservationType noisy = healthy;
     for (StateIndex row : rows_of(sensor)) {
       noisy.suspect[row] = true;  // eq. (9)-(10): C_j removes the sensor's rows
-      noisy.anomaly_variance[row] = scenario.estimator.anomaly_variance[s];
+      noisy.anomaly_variance[row] = scenario.estimator.anomaly_variance[s] * squared_scale[row];
     }
     observations_[mode_of(status_of(sensor))] = noisy;
     if constexpr (StuckBranch) {

@@ -94,7 +94,7 @@ inline SensorFaultFlight simulate_sensor_faults(const SensorFaultModel& model, i
     Vector<3> variance = nominal_variance;
     if (mode > 0) variance[mode - 1] += model.observation(mode).anomaly_variance[mode - 1];
     Vector<3> y = model.observation(0).H * x + random.normal<3>(variance);
-    y[2] = hybrid::wrap_to_pi(y[2]);  // a compass reads the wrapped heading
+    y[2] = wrap_to_pi(y[2]);  // a compass reads the wrapped heading
     for (int i = 0; i < 3; ++i)
       if (random.uniform() < missing) y[i] = std::numeric_limits<double>::quiet_NaN();
     flight.measurements.push_back(y);

@@ -6,10 +6,14 @@
 
 namespace copterhealth {
 
-/// An angle [rad] wrapped into (-pi, pi].
-inline double wrap_to_pi(double angle) {
-  const double wrapped = std::remainder(angle, 2.0 * std::numbers::pi);  // in [-pi, pi]
-  return wrapped <= -std::numbers::pi ? wrapped + 2.0 * std::numbers::pi : wrapped;
+/// An angle wrapped into (-full_turn / 2, full_turn / 2], in the unit in which a full turn
+/// measures `full_turn` (2 pi for radians, 360 for degrees).
+inline double wrap_angle(double angle, double full_turn) {
+  const double wrapped = std::remainder(angle, full_turn);  // in [-full_turn / 2, full_turn / 2]
+  return wrapped <= -0.5 * full_turn ? wrapped + full_turn : wrapped;
 }
+
+/// An angle [rad] wrapped into (-pi, pi].
+inline double wrap_to_pi(double angle) { return wrap_angle(angle, 2.0 * std::numbers::pi); }
 
 }  // namespace copterhealth

@@ -56,7 +56,7 @@ struct UpdateReport {
   int likelihood_rows = 0;  // rows of y scored by the likelihood (m_used of its 2 pi constant)
 };
 
-using copterhealth::wrap_to_pi;  // angular residuals (core/angle.hpp)
+using copterhealth::wrap_angle;  // angular residuals (core/angle.hpp)
 
 namespace detail {
 
@@ -129,7 +129,7 @@ void ekf_predict(const Model& model, int mode, const typename Model::Input& u,
 }
 
 /// Table 2 steps 2.3-2.7 and 3.1, in place, under an observation policy (options.hpp):
-///   residual  r = y - H x, angular rows wrapped into (-pi, pi]          (step 2.3)
+///   residual  r = y - H x, angular rows wrapped into half a turn either side (step 2.3)
 ///   S = H P H^T + R, factored once as L L^T                             (step 2.4)
 ///   K = P H^T S^-1                                                       (step 2.5)
 ///   x = x + K r                                                          (step 2.6)
@@ -160,7 +160,7 @@ UpdateReport ekf_update(const Model& model, int mode, ObservationPolicy policy,
   Vector<M> residual = y - observation.H * x;
   for (Eigen::Index i = 0; i < m; ++i) {
     has_reading[i] = !std::isnan(y[i]);
-    if (has_reading[i] && observation.angular[i]) residual[i] = wrap_to_pi(residual[i]);
+    if (has_reading[i] && observation.angular[i]) residual[i] = wrap_angle(residual[i], observation.full_turn);
   }
   const RowMask<M> no_rows = RowMask<M>::Constant(m, false);
   // A stuck row's reading carries no information on the state: from here on it counts as absent.

@@ -17,6 +17,7 @@
 #include <array>
 #include <cassert>
 #include <concepts>
+#include <numbers>
 #include <type_traits>
 #include <vector>
 
@@ -52,7 +53,7 @@ struct Observation {
   RowMask<M> suspect;
   /// Variance V added to a suspect row by the `inflate` and `discard` policies.
   Vector<M> anomaly_variance;
-  /// Rows whose residual is an angle: wrapped into (-pi, pi] before use.
+  /// Rows whose residual is an angle: wrapped into (-full_turn / 2, full_turn / 2] before use.
   RowMask<M> angular;
   /// A stuck sensor (beyond the paper; docs/stuck-sensors.md): in this mode the rows `stuck`
   /// repeat their previous fresh reading, y_i(k) = y_i(k-1) + N(0, stuck_variance_i). They do
@@ -61,6 +62,8 @@ struct Observation {
   bool has_stuck_rows = false;
   RowMask<M> stuck = RowMask<M>::Constant(M == Eigen::Dynamic ? 0 : M, false);
   Vector<M> stuck_variance = Vector<M>::Ones(M == Eigen::Dynamic ? 0 : M);
+  /// A full turn in the unit of the angular rows (2 pi: radians; 360: degrees).
+  double full_turn = 2.0 * std::numbers::pi;
 };
 
 /// The concept every hybrid model implements. Sizes may be Eigen::Dynamic (JSON model).

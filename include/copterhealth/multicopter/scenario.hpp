@@ -5,7 +5,9 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "copterhealth/hybrid/options.hpp"
@@ -40,6 +42,18 @@ struct HealthSettings {
   double window = 5.0;       // interval health window [s] (paper value)
 };
 
+/// The units in which the estimators see the measurement rows (the state stays in SI units).
+/// A check of unit dependence (docs/observation-policies.md), not a feature of the paper:
+/// `centimetre_degree` expresses positions in cm, velocities in cm/s, angles in degrees and
+/// rates in degrees/s, scaling H, R, V and the readings alike.
+enum class MeasurementUnits { si, centimetre_degree };
+
+std::string_view to_string(MeasurementUnits units);
+std::optional<MeasurementUnits> parse_measurement_units(std::string_view text);
+
+/// Per measurement row, one unit of `units` in SI units' terms: y_units = scale * y_si.
+Vector<kStateDim> measurement_scale(MeasurementUnits units);
+
 /// Settings of the SHS model and its estimators ([choice] values, paper-notes.md section 3 and 6).
 struct EstimatorSettings {
   Matrix<kHealthStatusCount, kHealthStatusCount> transition;  // Pi(0), rows sum to 1
@@ -57,6 +71,8 @@ struct EstimatorSettings {
   bool stuck_branch = true;
   /// Standard deviation of a stuck reading's repetition, relative to the nominal one [choice].
   double stuck_std_ratio = 1e-3;
+  /// Units of the measurement rows inside the estimators (a unit-dependence check) [choice].
+  MeasurementUnits measurement_units = MeasurementUnits::si;
 
   EstimatorSettings();
 };

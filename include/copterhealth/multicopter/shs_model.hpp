@@ -34,7 +34,8 @@ class BasicShsModel {
   using ModeVector = Vector<kModeCount>;
 
   /// The model the scenario's estimators use: its vehicle, T, Q, nominal R and the anomaly
-  /// variances V of its estimator settings.
+  /// variances V of its estimator settings, with the measurement rows in the settings'
+  /// measurement units (H = I in SI units).
   explicit BasicShsModel(const Scenario& scenario);
 
   int state_dim() const { return kStateDim; }
@@ -48,6 +49,9 @@ class BasicShsModel {
   }
   const StateCovariance& process_noise(int) const { return process_noise_; }
   const ObservationType& observation(int mode) const { return observations_[static_cast<std::size_t>(mode)]; }
+
+  /// A sensor reading (SI units) in the model's measurement units (estimator.measurement_units).
+  Measurement to_measurement_units(const Measurement& y) const { return y.cwiseProduct(measurement_scale_); }
 
   /// The health status of a mode.
   static constexpr HealthStatus status_of_mode(int mode) {
@@ -65,6 +69,7 @@ class BasicShsModel {
   VehicleParameters vehicle_;
   double T_;
   StateCovariance process_noise_;
+  Vector<kMeasurementDim> measurement_scale_;
   std::array<ObservationType, kModeCount> observations_;
 };
 
