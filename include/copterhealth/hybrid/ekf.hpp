@@ -144,8 +144,9 @@ void ekf_predict(const Model& model, int mode, const typename Model::Input& u,
 ///            S + diag(V on the suspect rows) (so it equals the inflate likelihood).
 ///
 /// Rows the mode explains as stuck (Observation::has_stuck_rows) leave the update and the
-/// Gaussian part of the likelihood; each adds log N(y_i - previous_i; 0, stuck_variance_i) when
-/// `previous_reading` has a value for it (the last fresh reading of that row).
+/// Gaussian part of the likelihood and each adds log N(y_i - previous_i; 0, stuck_variance_i)
+/// instead, when `previous_reading` has a value for it (the last fresh reading of that row);
+/// without one the row is an ordinary row of that mode.
 template <HybridModel Model>
 UpdateReport ekf_update(const Model& model, int mode, ObservationPolicy policy,
                         const typename Model::Measurement& y, typename Model::State& x,
@@ -164,12 +165,14 @@ UpdateReport ekf_update(const Model& model, int mode, ObservationPolicy policy,
   }
   const RowMask<M> no_rows = RowMask<M>::Constant(m, false);
   // A stuck row's reading carries no information on the state: from here on it counts as absent.
+  // With no previous fresh reading (the first one) "stuck" cannot be told from "working": the row
+  // is then scored as an ordinary one, so that every mode's likelihood keeps the same dimension.
   double stuck_log_likelihood = 0.0;
   if (observation.has_stuck_rows) {
     for (Eigen::Index i = 0; i < m; ++i) {
       if (!has_reading[i] || !observation.stuck[i]) continue;
-      has_reading[i] = false;
       if (previous_reading == nullptr || std::isnan((*previous_reading)[i])) continue;
+      has_reading[i] = false;
       const double change = y[i] - (*previous_reading)[i];
       const double variance = observation.stuck_variance[i];
       stuck_log_likelihood -= 0.5 * (change * change / variance + std::log(2.0 * std::numbers::pi * variance));
