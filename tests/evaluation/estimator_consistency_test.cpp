@@ -2,7 +2,8 @@
 // - the EKF is consistent on healthy flight: its normalised estimation error squared (NEES)
 //   averaged over independent runs stays within the chi-square bounds (Bar-Shalom, Li &
 //   Kirubarajan, "Estimation with Applications to Tracking and Navigation", section 5.4.2);
-// - every anomaly injected into the paper scenario raises the probability of its own status.
+// - every anomaly injected into the paper scenario raises the probability of its own status;
+// - the observation policies that score the full measurement space do not depend on units.
 #include <gtest/gtest.h>
 
 #include <Eigen/Cholesky>
@@ -157,6 +158,46 @@ TEST(EstimatorResponse, EachAnomalyRaisesItsOwnStatusClassicImm) {
 TEST(EstimatorResponse, EachVisibleAnomalyRaisesItsOwnStatusWithThePapersFourModes) {
   expect_each_anomaly_raises_its_status("modified-imm", false);
   expect_each_anomaly_raises_its_status("classic-imm", false);
+}
+
+/// The status probabilities of every step of the first `duration` seconds of the paper
+/// scenario, with the estimators' measurement rows in `units`.
+std::vector<Vector<kHealthStatusCount>> status_probabilities(const std::string& policy, const std::string& units,
+                                                              double duration) {
+  Scenario scenario = io::load_scenario(
+      "paper", {{"estimator.policy", policy}, {"estimator.measurement_units", units}});
+  scenario.duration = duration;
+  std::vector<Vector<kHealthStatusCount>> probabilities;
+  const auto observer = make_observer("modified-imm", scenario);
+  EstimateSnapshot snapshot;
+  simulate(scenario, 1, *observer, [&](const StepRecord&, const Observer& o) {
+    o.snapshot(snapshot);
+    probabilities.push_back(snapshot.status_probabilities);
+  });
+  return probabilities;
+}
+
+double largest_difference(const std::vector<Vector<kHealthStatusCount>>& a,
+                          const std::vector<Vector<kHealthStatusCount>>& b) {
+  double largest = 0.0;
+  for (std::size_t k = 0; k < a.size(); ++k) largest = std::max(largest, (a[k] - b[k]).cwiseAbs().maxCoeff());
+  return largest;
+}
+
+// paper-notes.md section 3: a likelihood over the full measurement space (inflate, discard) does
+// not depend on the units the rows are expressed in, the paper's reduced-dimension one (drop)
+// does. 30 s of the paper scenario cover its first GPS noise and drift anomalies.
+TEST(ObservationPolicy, InflateAndDiscardDoNotDependOnUnitsDropDoes) {
+  constexpr double kDuration = 30.0;
+  for (const std::string policy : {"inflate", "discard"}) {
+    SCOPED_TRACE(policy);
+    EXPECT_LT(largest_difference(status_probabilities(policy, "si", kDuration),
+                                 status_probabilities(policy, "cm-deg", kDuration)),
+              1e-6);
+  }
+  EXPECT_GT(largest_difference(status_probabilities("drop", "si", kDuration),
+                               status_probabilities("drop", "cm-deg", kDuration)),
+            0.5);
 }
 
 }  // namespace

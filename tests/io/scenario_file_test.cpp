@@ -98,6 +98,7 @@ TEST(ScenarioFile, ImpossibleValuesAreRefused) {
       {"estimator: {initial_probabilities: [0.5, 0.5, 0.5, 0]}\n", "estimator.initial_probabilities"},
       {"estimator: {recognition_threshold: 1.5}\n", "estimator.recognition_threshold"},
       {"estimator: {policy: ignore}\n", "estimator.policy"},
+      {"estimator: {measurement_units: mm}\n", "estimator.measurement_units"},
       {"seed: -3\n", "seed"},
       {"duration: 1e999\n", "duration"},
   };

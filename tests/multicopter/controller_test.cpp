@@ -80,5 +80,12 @@ TEST(Controller, YawErrorTakesTheShortWay) {
   EXPECT_NEAR(wrap_to_pi(-std::numbers::pi), std::numbers::pi, 1e-12);
 }
 
+TEST(Angle, WrapsIntoHalfATurnEitherSideInAnyUnit) {
+  EXPECT_DOUBLE_EQ(wrap_angle(190.0, 360.0), -170.0);
+  EXPECT_DOUBLE_EQ(wrap_angle(-180.0, 360.0), 180.0);
+  EXPECT_DOUBLE_EQ(wrap_angle(725.0, 360.0), 5.0);
+  EXPECT_DOUBLE_EQ(wrap_angle(-0.25, 360.0), -0.25);
+}
+
 }  // namespace
 }  // namespace copterhealth::multicopter
