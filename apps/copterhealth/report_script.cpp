@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <sys/wait.h>
 #include <vector>
 
 namespace copterhealth::cli {
@@ -57,8 +58,16 @@ bool make_figures_and_report(const std::string& out_dir) {
     return false;
   }
   const std::string command = quoted(*python) + " " + quoted(*script) + " " + quoted(out_dir);
-  if (std::system(command.c_str()) != 0) {
-    std::fprintf(stderr, "copterhealth: the report script failed: %s\n", command.c_str());
+  // The script's exit codes: 0 all drawn; 1 report written but some figure not drawn (its notes
+  // say which); 2 bad outputs; 3 no NumPy/matplotlib.
+  const int status = std::system(command.c_str());
+  const int code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  if (code == 1) {
+    std::fprintf(stderr, "copterhealth: warning: report.html written, but some figures were not drawn (see the notes above)\n");
+    return true;
+  }
+  if (code != 0) {
+    std::fprintf(stderr, "copterhealth: the report script failed (exit %d): %s\n", code, command.c_str());
     return false;
   }
   return true;
