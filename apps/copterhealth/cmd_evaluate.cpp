@@ -1,4 +1,5 @@
-// `copterhealth evaluate`: run an estimator offline on a recorded flight.
+// `copterhealth evaluate`: run an estimator offline on a recorded flight: a CSV in simulate's
+// format, or a PX4 ULog (.ulg, recognised by its magic bytes or its extension).
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -7,11 +8,17 @@
 #include "commands.hpp"
 #include "copterhealth/core/error.hpp"
 #include "copterhealth/evaluation/case_study.hpp"
+#include "copterhealth/evaluation/log_evaluation.hpp"
 #include "copterhealth/io/flight_csv.hpp"
+#include "copterhealth/io/log_flight_csv.hpp"
+#include "copterhealth/io/metrics_json.hpp"
+#include "copterhealth/io/px4_flight.hpp"
+#include "copterhealth/io/ulog.hpp"
 #include "copterhealth/io/recorded_flight_csv.hpp"
 #include "copterhealth/io/scenario_file.hpp"
 #include "copterhealth/io/text_file.hpp"
 #include "copterhealth/multicopter/observers.hpp"
+#include "report_script.hpp"
 
 namespace copterhealth::cli {
 namespace {
@@ -22,9 +29,73 @@ struct EvaluateOptions {
   std::string estimator = "modified-imm";
   std::string scenario = "paper";
   std::string out = "copterhealth-evaluate";
+  bool figures = true;
+  bool estimator_given = false;
+  bool scenario_given = false;
 };
 
+bool is_ulog(const std::string& path) {
+  if (path == "-") return false;
+  return path.ends_with(".ulg") || path.ends_with(".ULG") || io::has_ulog_magic(path);
+}
+
+/// `evaluate --input FLIGHT.ulg`: the IMU-driven IMM on a real PX4 flight (docs/real-flights.md).
+int evaluate_ulog(const EvaluateOptions& options) {
+  if (options.scenario_given)
+    throw InputError("", 0, "--scenario", "a ULog is evaluated with the log model; use --set for its settings");
+  if (options.out == "-") throw InputError("", 0, "--out", "a ULog evaluation writes a directory (--out - is for CSV input)");
+  evaluation::LogEvaluationSettings settings;
+  if (options.estimator == "classic-imm") settings.imm = hybrid::classic_imm_options();
+  else if (options.estimator != "modified-imm")
+    throw InputError("", 0, "--estimator", "a ULog is evaluated with classic-imm or modified-imm, not '" + options.estimator + "'");
+  for (const auto& assignment : options.sets) io::apply_log_setting(settings, assignment);
+
+  std::error_code error;
+  if (!std::filesystem::is_regular_file(options.input, error)) throw InputError(options.input, 0, "--input", "no such file");
+  std::fprintf(stderr, "copterhealth evaluate: reading %s ...\n", options.input.c_str());
+  const io::ULog log = io::read_ulog(options.input);
+  const evaluation::RecordedFlight flight = io::read_px4_flight(log);
+  for (const auto& note : flight.notes) std::fprintf(stderr, "  %s\n", note.c_str());
+
+  const std::filesystem::path out(options.out);
+  std::filesystem::create_directories(out);
+  io::AtomicOutputFile flight_csv(out / "flight.csv");
+  io::write_log_flight_header(flight_csv.stream());
+  health::IntervalHealthAccumulator windows(settings.window);
+  std::vector<health::IntervalHealth> interval_health;
+  const std::size_t total = flight.imu.size();
+  std::size_t next_report = total / 10;
+  const auto summary = evaluation::evaluate_recorded_flight(flight, settings, [&](const evaluation::LogStep& step) {
+    io::write_log_flight_row(flight_csv.stream(), step);
+    if (auto window = windows.add(step.t, step.H)) interval_health.push_back(*window);
+    if (static_cast<std::size_t>(step.k) >= next_report && total >= 1000) {
+      std::fprintf(stderr, "copterhealth evaluate: %3.0f%% (t = %.1f s)\n", 100.0 * step.k / total, step.t);
+      next_report += total / 10;
+    }
+  });
+  flight_csv.commit();
+  if (auto window = windows.finish()) interval_health.push_back(*window);
+  io::write_interval_health_csv((out / "interval_health.csv").string(), interval_health);
+  nlohmann::json document = io::to_json(summary, settings);
+  document["input"] = std::filesystem::path(options.input).filename().string();
+  document["estimator"] = options.estimator;
+  io::write_json_file((out / "summary.json").string(), document);
+  const auto& f = summary.time_fraction_recognised;
+  std::fprintf(stderr,
+               "copterhealth evaluate: %ld steps, t = %.1f .. %.1f s -> %s\n"
+               "  recognised: healthy %.1f%%, GPS %.1f%%, baro %.1f%%, compass %.1f%%, none %.1f%%; mean H %.3f\n",
+               summary.steps, summary.t_start, summary.t_end, options.out.c_str(), 100 * f[1], 100 * f[2], 100 * f[3],
+               100 * f[4], 100 * f[0], summary.mean_H);
+  if (options.figures) {
+    std::fprintf(stderr, "copterhealth evaluate: drawing figures and report.html ...\n");
+    if (make_figures_and_report(out.string(), "log_report.py"))
+      std::printf("report: %s\n", (out / "report.html").string().c_str());
+  }
+  return kExitOk;
+}
+
 int evaluate(const EvaluateOptions& options) {
+  if (is_ulog(options.input)) return evaluate_ulog(options);
   const multicopter::Scenario scenario = io::load_scenario(options.scenario, overrides_of(options.sets));
   auto observer = multicopter::make_observer(options.estimator, scenario);
   if (!observer || options.estimator == "ideal")
@@ -87,16 +158,22 @@ int evaluate(const EvaluateOptions& options) {
 void add_evaluate_command(CLI::App& app, Action& action) {
   auto options = std::make_shared<EvaluateOptions>();
   CLI::App* command = app.add_subcommand("evaluate", "Run an estimator offline on a recorded flight (CSV)");
-  command->add_option("--input", options->input, "Recorded flight CSV (simulate's format), or - for stdin")
+  command->add_option("--input", options->input,
+                      "Recorded flight: CSV (simulate's format), - for stdin, or a PX4 ULog (.ulg)")
       ->required();
-  command->add_option("--estimator", options->estimator, "ekf, classic-imm or modified-imm")->capture_default_str();
-  command->add_option("--scenario", options->scenario,
-                      "Scenario whose vehicle, noises and estimator settings the model uses")
+  command->add_option("--estimator", options->estimator, "ekf, classic-imm or modified-imm (a ULog: the IMMs)")
       ->capture_default_str();
+  command->add_option("--scenario", options->scenario,
+                      "Scenario whose vehicle, noises and estimator settings the model uses (CSV input)")
+      ->capture_default_str();
+  command->add_flag("!--no-figures", options->figures, "ULog input: write CSV and JSON only");
   command->add_option("--set", options->sets, "Scenario override KEY=VALUE, e.g. estimator.policy=drop (repeatable)");
   command->add_option("--out", options->out, "Output directory, or - to stream flight.csv rows to stdout")
       ->capture_default_str();
-  command->callback([&action, options] { action = [options] { return evaluate(*options); }; });
+  command->callback([&action, options, command] {
+    options->scenario_given = command->count("--scenario") > 0;
+    action = [options] { return evaluate(*options); };
+  });
 }
 
 }  // namespace copterhealth::cli

@@ -15,15 +15,17 @@ std::string quoted(const std::string& text) {
   return result + "'";
 }
 
-/// The report script: $COPTERHEALTH_REPORT_SCRIPT, else the copy in the source tree this
-/// binary was built from, else the installed one beside the binary (../share/copterhealth).
-std::optional<std::string> report_script() {
+/// The report script: $COPTERHEALTH_REPORT_SCRIPT (make_report.py only), else the copy in the
+/// source tree this binary was built from, else the installed one beside the binary
+/// (../share/copterhealth).
+std::optional<std::string> report_script(const std::string& name) {
   std::vector<std::filesystem::path> candidates;
-  if (const char* env = std::getenv("COPTERHEALTH_REPORT_SCRIPT")) candidates.emplace_back(env);
-  candidates.emplace_back(std::filesystem::path(COPTERHEALTH_SOURCE_DIR) / "python/report/make_report.py");
+  if (const char* env = std::getenv("COPTERHEALTH_REPORT_SCRIPT"); env != nullptr && name == "make_report.py")
+    candidates.emplace_back(env);
+  candidates.emplace_back(std::filesystem::path(COPTERHEALTH_SOURCE_DIR) / "python/report" / name);
   std::error_code error;
   const auto self = std::filesystem::read_symlink("/proc/self/exe", error);
-  if (!error) candidates.push_back(self.parent_path().parent_path() / "share/copterhealth/make_report.py");
+  if (!error) candidates.push_back(self.parent_path().parent_path() / "share/copterhealth" / name);
   for (const auto& candidate : candidates)
     if (std::filesystem::is_regular_file(candidate, error)) return candidate.string();
   return std::nullopt;
@@ -44,17 +46,17 @@ std::optional<std::string> python_with_matplotlib() {
 
 }  // namespace
 
-bool make_figures_and_report(const std::string& out_dir) {
-  const auto script = report_script();
+bool make_figures_and_report(const std::string& out_dir, const std::string& script_name) {
+  const auto script = report_script(script_name);
   const auto python = python_with_matplotlib();
   if (!script || !python) {
     std::fprintf(stderr,
                  "copterhealth: figures and report.html skipped: %s. The CSV and JSON outputs are complete.\n"
                  "  To get them: apt-get install python3-matplotlib python3-numpy, then\n"
-                 "  python3 python/report/make_report.py %s\n",
-                 !script ? "the report script python/report/make_report.py was not found"
+                 "  python3 python/report/%s %s\n",
+                 !script ? "the report script was not found"
                          : "no Python 3 with matplotlib and NumPy (set COPTERHEALTH_PYTHON to choose one)",
-                 out_dir.c_str());
+                 script_name.c_str(), out_dir.c_str());
     return false;
   }
   const std::string command = quoted(*python) + " " + quoted(*script) + " " + quoted(out_dir);

@@ -1,0 +1,28 @@
+// Outputs of `copterhealth evaluate --input FLIGHT.ulg` (docs/formats.md, "flight.csv of a
+// real flight log"): flight.csv one row per IMU step, summary.json, and the --set keys of the
+// log evaluation's settings.
+#pragma once
+
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "copterhealth/evaluation/log_evaluation.hpp"
+
+namespace copterhealth::io {
+
+/// The columns of a log's flight.csv (a contract: extend, never rename).
+std::vector<std::string> log_flight_columns();
+void write_log_flight_header(std::ostream& out);
+void write_log_flight_row(std::ostream& out, const evaluation::LogStep& step);
+
+nlohmann::json to_json(const evaluation::LogSummary& summary, const evaluation::LogEvaluationSettings& settings);
+
+/// Applies one `KEY=VALUE` override to the settings (keys: log_setting_keys()); InputError
+/// naming the field on an unknown key or a bad value.
+void apply_log_setting(evaluation::LogEvaluationSettings& settings, const std::string& assignment);
+std::vector<std::string> log_setting_keys();
+
+}  // namespace copterhealth::io

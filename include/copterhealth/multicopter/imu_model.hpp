@@ -1,0 +1,134 @@
+// An IMU-driven kinematic multicopter model as a hybrid::HybridModel, for real flight logs
+// (issue 7 item 2; docs/real-flights.md). Real logs carry normalised actuator commands, not
+// thrust in newtons, so the paper's force-driven plant (eq. 4) cannot run on them; this model
+// is driven by the measured specific force and angular rate instead (strapdown inertial
+// navigation, first order), and keeps the paper's four health statuses as its modes.
+//
+//   state x = [p_N p_E p_D  v_N v_E v_D  phi theta psi  b_x b_y b_z]   (NED position [m],
+//             velocity [m/s], ZYX Euler angles [rad]: roll, pitch, yaw, body to NED
+//             R = Rz(psi) Ry(theta) Rx(phi); accelerometer bias b [m/s^2], body frame)
+//   input u = accelerometer f_b [m/s^2] (specific force, body FRD), gyroscope w_b [rad/s], dt [s]
+//   f(x, u):  p' = p + v dt
+//             v' = v + (R(phi, theta, psi) (f_b - b) + g e_D) dt
+//             b' = b (random walk)
+//             [phi theta psi]' = [phi theta psi] + E(phi, theta) w_b dt   (Euler-rate matrix)
+//   y = [gps_N gps_E gps_D  gps_vN gps_vE gps_vD  baro_D  heading]: y = H x + v, H selecting
+//       p, v, p_D and psi. The barometer row is the barometric altitude turned into a down
+//       position (offset fixed at the start); the heading row is the magnetometer's heading,
+//       tilt-compensated with the attitude (heading_from_magnetometer below), and is angular.
+//
+// Modes (the paper's statuses): 0 healthy, 1 GPS anomaly (the six GPS rows suspect), 2 baro
+// anomaly (the baro row), 3 compass anomaly (the heading row). A NaN entry of y is "no reading
+// this step": the sensors run at different rates and each step carries only the readings that
+// arrived since the previous step.
+//
+// Every number here (noises, anomaly variances, mode rates, g) is our choice, not the paper's:
+// ImuModelSettings holds them with their defaults (docs/real-flights.md, "Model and defaults").
+#pragma once
+
+#include <array>
+
+#include "copterhealth/hybrid/model.hpp"
+
+namespace copterhealth::multicopter {
+
+namespace imu {
+inline constexpr int kStateDim = 12;
+inline constexpr int kMeasurementDim = 8;
+inline constexpr int kModeCount = 4;
+enum StateIndex : int { kPn = 0, kPe, kPd, kVn, kVe, kVd, kRoll, kPitch, kYaw, kBx, kBy, kBz };
+enum MeasurementIndex : int { kGpsN = 0, kGpsE, kGpsD, kGpsVn, kGpsVe, kGpsVd, kBaroD, kHeading };
+enum Mode : int { kHealthy = 0, kGpsAnomaly = 1, kBaroAnomaly = 2, kCompassAnomaly = 3 };
+}  // namespace imu
+
+/// One IMU sample: what drives the transition.
+struct ImuInput {
+  Vector3 specific_force = Vector3(0, 0, -9.80665);  // accelerometer [m/s^2], body FRD
+  Vector3 angular_rate = Vector3::Zero();             // gyroscope [rad/s], body FRD
+  double dt = 0.0;                                    // time since the previous step [s]
+};
+
+/// The model's numbers ([choice] all of them; docs/real-flights.md gives the reasons).
+struct ImuModelSettings {
+  double g = 9.80665;                 // [m/s^2]
+  // Process noise, as white-noise densities of the inputs: Q per step = (sigma dt)^2.
+  double accel_noise = 0.5;           // [m/s^2] accelerometer (and unmodelled bias) noise
+  double gyro_noise = 0.05;           // [rad/s] gyroscope noise (the logged rate is a sample)
+  double position_noise = 0.05;       // [m/sqrt(s)] extra random walk on position
+  double accel_bias_noise = 0.02;     // [m/s^2/sqrt(s)] random walk of the accelerometer bias
+  double accel_bias_initial_std = 0.5;  // [m/s^2] P(0) of the bias (for the evaluation's start)
+  // Nominal measurement noise (standard deviations).
+  double gps_horizontal_std = 0.7;    // [m]
+  double gps_vertical_std = 1.5;      // [m]
+  double gps_velocity_std = 0.3;      // [m/s]
+  double baro_std = 1.2;              // [m]
+  double heading_std = 0.2;           // [rad]
+  // Anomaly variances V added to the suspect rows (policies inflate and discard).
+  double gps_position_anomaly_variance = 25.0;  // [m^2]
+  double gps_velocity_anomaly_variance = 4.0;   // [(m/s)^2]
+  double baro_anomaly_variance = 25.0;          // [m^2]
+  double compass_anomaly_variance = 1.0;        // [rad^2]
+  // Mode switching as rates [1/s] (turned into a per-step matrix for the step length).
+  double anomaly_onset_rate = 0.01;    // healthy -> each anomaly status
+  double anomaly_recovery_rate = 0.5;  // anomaly -> healthy
+  double anomaly_switch_rate = 0.01;   // anomaly -> each other anomaly
+  double initial_healthy_probability = 0.97;  // mu(0) of healthy; the rest split equally
+  /// The nominal step length [s] the process noise Q and Pi are computed for (the IMU's
+  /// median logged interval; process_noise(mode) cannot depend on the step's own dt).
+  double nominal_dt = 0.01;
+};
+
+class ImuModel {
+ public:
+  static constexpr int kStateDim = imu::kStateDim;
+  static constexpr int kMeasurementDim = imu::kMeasurementDim;
+  static constexpr int kModeCount = imu::kModeCount;
+  using State = Vector<kStateDim>;
+  using Input = ImuInput;
+  using Measurement = Vector<kMeasurementDim>;
+  using StateCovariance = Covariance<kStateDim>;
+  using StateJacobian = Jacobian<kStateDim, kStateDim>;
+  using ObservationType = hybrid::Observation<kStateDim, kMeasurementDim>;
+  using ModeMatrix = Matrix<kModeCount, kModeCount>;
+  using ModeVector = Vector<kModeCount>;
+
+  explicit ImuModel(const ImuModelSettings& settings = {});
+
+  int state_dim() const { return kStateDim; }
+  int measurement_dim() const { return kMeasurementDim; }
+  int mode_count() const { return kModeCount; }
+
+  /// The same in every mode: the modes differ only in the rows they trust.
+  State transition(int mode, const State& x, const Input& u) const;
+  StateJacobian transition_jacobian(int mode, const State& x, const Input& u) const;
+  const StateCovariance& process_noise(int) const { return process_noise_; }
+  const ObservationType& observation(int mode) const { return observations_[static_cast<std::size_t>(mode)]; }
+
+  /// Pi for the settings' nominal step: pi_ij = 1 - exp(-rate_ij dt) off the diagonal, the
+  /// diagonal takes the rest. And mu(0).
+  ModeMatrix transition_matrix() const;
+  ModeVector initial_probabilities() const;
+  /// sqrt of diag R of the healthy mode (the nominal measurement standard deviations).
+  Measurement nominal_std() const;
+  const ImuModelSettings& settings() const { return settings_; }
+
+ private:
+  ImuModelSettings settings_;
+  StateCovariance process_noise_;
+  std::array<ObservationType, kModeCount> observations_;
+};
+
+static_assert(hybrid::HybridModel<ImuModel>);
+
+/// Body-to-NED rotation R = Rz(yaw) Ry(pitch) Rx(roll).
+Matrix3 rotation_from_euler(double roll, double pitch, double yaw);
+/// ZYX Euler angles (roll, pitch, yaw) of a unit quaternion (w, x, y, z), body to NED.
+Vector3 euler_from_quaternion(double w, double x, double y, double z);
+
+/// The heading [rad] (yaw of the body x axis from true north, in (-pi, pi]) that a body-frame
+/// magnetometer reading `field` implies once levelled with `roll` and `pitch`:
+/// m_level = Ry(pitch) Rx(roll) m_b, heading = atan2(-m_level_E, m_level_N) + declination
+/// (declination: east of true north, positive). NaN when the levelled horizontal field is zero.
+double heading_from_magnetometer(const Vector3& field, double roll, double pitch, double declination);
+
+}  // namespace copterhealth::multicopter

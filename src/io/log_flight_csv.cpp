@@ -1,0 +1,199 @@
+#include "copterhealth/io/log_flight_csv.hpp"
+
+#include <cmath>
+#include <functional>
+#include <map>
+
+#include "copterhealth/core/error.hpp"
+#include "copterhealth/io/text_file.hpp"
+
+namespace copterhealth::io {
+
+using evaluation::LogEvaluationSettings;
+using evaluation::LogStep;
+
+std::vector<std::string> log_flight_columns() {
+  return {"k", "t",
+          "est_px", "est_py", "est_pz", "est_vx", "est_vy", "est_vz", "est_phi", "est_theta", "est_psi",
+          "est_bax", "est_bay", "est_baz",
+          "std_px", "std_py", "std_pz",
+          "mu_1", "mu_2", "mu_3", "mu_4", "mode_id",
+          "H", "H_threshold", "pM_x", "pM_y", "pM_z", "pM_source",
+          "y_gps_n", "y_gps_e", "y_gps_d", "y_gps_vn", "y_gps_ve", "y_gps_vd", "y_baro_d", "y_heading",
+          "test_ratio_gps_pos", "test_ratio_gps_vel", "test_ratio_gps_hgt", "test_ratio_baro", "test_ratio_mag",
+          "px4_x", "px4_y", "px4_z",
+          "px4_pos_test_ratio", "px4_vel_test_ratio", "px4_hgt_test_ratio", "px4_mag_test_ratio",
+          "px4_gps_check_fail_flags"};
+}
+
+void write_log_flight_header(std::ostream& out) {
+  const auto columns = log_flight_columns();
+  for (std::size_t i = 0; i < columns.size(); ++i) out << (i ? "," : "") << columns[i];
+  out << '\n';
+}
+
+namespace {
+/// Empty cell for NaN (no reading, no value yet).
+std::string cell(double value) { return std::isnan(value) ? std::string() : format_number(value); }
+}  // namespace
+
+void write_log_flight_row(std::ostream& out, const LogStep& step) {
+  out << step.k << ',' << format_number(step.t);
+  for (int i = 0; i < 12; ++i) out << ',' << format_number(step.mean[i]);
+  for (int i = 0; i < 3; ++i) out << ',' << format_number(step.position_std[i]);
+  for (double mu : step.mu) out << ',' << format_number(mu);
+  out << ',' << step.mode_id << ',' << format_number(step.H) << ',' << format_number(step.H_threshold);
+  for (int i = 0; i < 3; ++i) out << ',' << format_number(step.reference[i]);
+  out << ',' << step.reference_source;
+  for (double y : step.y) out << ',' << cell(y);
+  for (double r : {step.tr_gps_pos, step.tr_gps_vel, step.tr_gps_hgt, step.tr_baro, step.tr_mag}) out << ',' << cell(r);
+  for (int i = 0; i < 3; ++i) out << ',' << cell(step.autopilot_position[i]);
+  const auto& a = step.autopilot;
+  for (double v : {a.pos_test_ratio, a.vel_test_ratio, a.hgt_test_ratio, a.mag_test_ratio, a.gps_check_fail_flags})
+    out << ',' << cell(v);
+  out << '\n';
+}
+
+namespace {
+
+using Setter = std::function<void(LogEvaluationSettings&, double)>;
+
+const std::map<std::string, Setter>& numeric_settings() {
+  static const std::map<std::string, Setter> setters = {
+#define COPTERHEALTH_MODEL_KEY(name) {"model." #name, [](LogEvaluationSettings& s, double v) { s.model.name = v; }}
+      COPTERHEALTH_MODEL_KEY(g), COPTERHEALTH_MODEL_KEY(accel_noise), COPTERHEALTH_MODEL_KEY(gyro_noise),
+      COPTERHEALTH_MODEL_KEY(position_noise), COPTERHEALTH_MODEL_KEY(accel_bias_noise),
+      COPTERHEALTH_MODEL_KEY(accel_bias_initial_std), COPTERHEALTH_MODEL_KEY(gps_horizontal_std),
+      COPTERHEALTH_MODEL_KEY(gps_vertical_std), COPTERHEALTH_MODEL_KEY(gps_velocity_std),
+      COPTERHEALTH_MODEL_KEY(baro_std), COPTERHEALTH_MODEL_KEY(heading_std),
+      COPTERHEALTH_MODEL_KEY(gps_position_anomaly_variance), COPTERHEALTH_MODEL_KEY(gps_velocity_anomaly_variance),
+      COPTERHEALTH_MODEL_KEY(baro_anomaly_variance), COPTERHEALTH_MODEL_KEY(compass_anomaly_variance),
+      COPTERHEALTH_MODEL_KEY(anomaly_onset_rate), COPTERHEALTH_MODEL_KEY(anomaly_recovery_rate),
+      COPTERHEALTH_MODEL_KEY(anomaly_switch_rate), COPTERHEALTH_MODEL_KEY(initial_healthy_probability),
+#undef COPTERHEALTH_MODEL_KEY
+      {"health.eps", [](LogEvaluationSettings& s, double v) { s.eps = v; }},
+      {"health.window", [](LogEvaluationSettings& s, double v) { s.window = v; }},
+      {"gates.gps_position", [](LogEvaluationSettings& s, double v) { s.gates.gps_position = v; }},
+      {"gates.gps_velocity", [](LogEvaluationSettings& s, double v) { s.gates.gps_velocity = v; }},
+      {"gates.baro", [](LogEvaluationSettings& s, double v) { s.gates.baro = v; }},
+      {"gates.heading", [](LogEvaluationSettings& s, double v) { s.gates.heading = v; }},
+      {"estimator.recognition_threshold", [](LogEvaluationSettings& s, double v) { s.imm.recognition_threshold = v; }},
+      {"setpoint_max_age", [](LogEvaluationSettings& s, double v) { s.setpoint_max_age = v; }},
+      {"max_step", [](LogEvaluationSettings& s, double v) { s.max_step = v; }},
+  };
+  return setters;
+}
+
+}  // namespace
+
+std::vector<std::string> log_setting_keys() {
+  std::vector<std::string> keys;
+  for (const auto& [key, setter] : numeric_settings()) keys.push_back(key);
+  keys.emplace_back("health.region");
+  keys.emplace_back("estimator.policy");
+  keys.emplace_back("declination_deg");
+  keys.emplace_back("tilt_from_autopilot");
+  return keys;
+}
+
+void apply_log_setting(LogEvaluationSettings& settings, const std::string& assignment) {
+  const auto equals = assignment.find('=');
+  if (equals == std::string::npos) throw InputError("", 0, "--set", "expected KEY=VALUE, got '" + assignment + "'");
+  const std::string key = assignment.substr(0, equals), value = assignment.substr(equals + 1);
+  if (key == "health.region") {
+    if (!health::parse(value, settings.region)) throw InputError("", 0, "--set " + key, "expected ball or box");
+    return;
+  }
+  if (key == "estimator.policy") {
+    if (!hybrid::parse(value, settings.imm.policy))
+      throw InputError("", 0, "--set " + key, "expected drop, inflate or discard");
+    return;
+  }
+  double number = 0.0;
+  std::size_t used = 0;
+  try {
+    number = std::stod(value, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used == 0 || used != value.size() || !std::isfinite(number))
+    throw InputError("", 0, "--set " + key, "expected a number, got '" + value + "'");
+  if (key == "tilt_from_autopilot") {
+    if (number != 0.0 && number != 1.0) throw InputError("", 0, "--set " + key, "expected 0 or 1");
+    settings.tilt_from_autopilot = number == 1.0;
+    return;
+  }
+  if (key == "declination_deg") {
+    settings.declination_override_deg = number;
+    return;
+  }
+  if (key == "model.accel_noise" || key == "model.gyro_noise") settings.input_noise_from_log = false;
+  const auto it = numeric_settings().find(key);
+  if (it == numeric_settings().end()) {
+    std::string known;
+    for (const auto& k : log_setting_keys()) known += (known.empty() ? "" : ", ") + k;
+    throw InputError("", 0, "--set " + key, "unknown key for a log evaluation (known: " + known + ")");
+  }
+  if (number < 0.0) throw InputError("", 0, "--set " + key, "must not be negative");
+  it->second(settings, number);
+}
+
+nlohmann::json to_json(const evaluation::LogSummary& summary, const LogEvaluationSettings& settings) {
+  const auto& m = settings.model;
+  nlohmann::json document = {
+      {"steps", summary.steps},
+      {"t_start", summary.t_start},
+      {"t_end", summary.t_end},
+      {"nominal_dt", summary.nominal_dt},
+      {"accel_noise_used", summary.accel_noise},
+      {"gyro_noise_used", summary.gyro_noise},
+      {"status_names", {"healthy", "gps", "baro", "compass"}},
+      {"time_fraction_recognised",
+       {{"none", summary.time_fraction_recognised[0]},
+        {"healthy", summary.time_fraction_recognised[1]},
+        {"gps", summary.time_fraction_recognised[2]},
+        {"baro", summary.time_fraction_recognised[3]},
+        {"compass", summary.time_fraction_recognised[4]}}},
+      {"mean_mu", summary.mean_mu},
+      {"mean_H", summary.mean_H},
+      {"test_ratio_names", {"gps_pos", "gps_vel", "gps_hgt", "baro", "mag"}},
+      {"max_test_ratio", summary.max_test_ratio},
+      {"fraction_test_ratio_above_1", summary.fraction_test_ratio_above_1},
+      {"reference_sources", summary.reference_sources},
+      {"notes", summary.notes},
+      {"settings",
+       {{"eps", settings.eps},
+        {"region", settings.region == health::Region::ball ? "ball" : "box"},
+        {"window", settings.window},
+        {"tilt_from_autopilot", settings.tilt_from_autopilot},
+        {"policy", std::string(hybrid::to_string(settings.imm.policy))},
+        {"recognition_threshold", settings.imm.recognition_threshold},
+        {"gates",
+         {{"gps_position", settings.gates.gps_position},
+          {"gps_velocity", settings.gates.gps_velocity},
+          {"baro", settings.gates.baro},
+          {"heading", settings.gates.heading}}},
+        {"model",
+         {{"accel_noise", m.accel_noise},
+          {"gyro_noise", m.gyro_noise},
+          {"position_noise", m.position_noise},
+          {"accel_bias_noise", m.accel_bias_noise},
+          {"accel_bias_initial_std", m.accel_bias_initial_std},
+          {"input_noise_from_log", settings.input_noise_from_log},
+          {"gps_horizontal_std", m.gps_horizontal_std},
+          {"gps_vertical_std", m.gps_vertical_std},
+          {"gps_velocity_std", m.gps_velocity_std},
+          {"baro_std", m.baro_std},
+          {"heading_std", m.heading_std},
+          {"gps_position_anomaly_variance", m.gps_position_anomaly_variance},
+          {"gps_velocity_anomaly_variance", m.gps_velocity_anomaly_variance},
+          {"baro_anomaly_variance", m.baro_anomaly_variance},
+          {"compass_anomaly_variance", m.compass_anomaly_variance},
+          {"anomaly_onset_rate", m.anomaly_onset_rate},
+          {"anomaly_recovery_rate", m.anomaly_recovery_rate},
+          {"anomaly_switch_rate", m.anomaly_switch_rate},
+          {"initial_healthy_probability", m.initial_healthy_probability}}}}}};
+  return document;
+}
+
+}  // namespace copterhealth::io

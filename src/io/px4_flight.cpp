@@ -1,0 +1,262 @@
+#include "copterhealth/io/px4_flight.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <numbers>
+#include <optional>
+
+#include "copterhealth/core/error.hpp"
+#include "copterhealth/multicopter/imu_model.hpp"
+
+namespace copterhealth::io {
+
+using evaluation::RecordedFlight;
+
+Vector3 geodetic_to_ned(double lat_deg, double lon_deg, double alt_m, double lat0_deg, double lon0_deg,
+                        double alt0_m) {
+  constexpr double kRadius = 6378137.0;
+  constexpr double kDeg = std::numbers::pi / 180.0;
+  return {(lat_deg - lat0_deg) * kDeg * kRadius, (lon_deg - lon0_deg) * kDeg * kRadius * std::cos(lat0_deg * kDeg),
+          -(alt_m - alt0_m)};
+}
+
+double pressure_altitude(double pressure_pa) {
+  return 44330.77 * (1.0 - std::pow(pressure_pa / 101325.0, 0.190263));
+}
+
+bool has_ulog_magic(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  char magic[7] = {};
+  in.read(magic, 7);
+  return in.gcount() == 7 && std::string(magic, 7) == std::string("\x55\x4c\x6f\x67\x01\x12\x35", 7);
+}
+
+namespace {
+
+/// Several fields of one topic instance, sample by sample (the series share the timestamps).
+struct Columns {
+  std::vector<std::uint64_t> timestamps;
+  std::vector<std::vector<double>> values;  // one per requested field
+  std::size_t size() const { return timestamps.size(); }
+  double operator()(std::size_t field, std::size_t sample) const { return values[field][sample]; }
+};
+
+/// The fields of `topic` (instance 0), or nullopt when the topic has no samples or lacks a field.
+std::optional<Columns> columns(const ULog& log, const std::string& topic, const std::vector<std::string>& fields) {
+  Columns out;
+  for (const auto& field : fields) {
+    auto series = log.series(topic, 0, field);
+    if (!series || series->timestamps.empty()) return std::nullopt;
+    if (out.values.empty()) out.timestamps = series->timestamps;
+    if (series->timestamps.size() != out.timestamps.size()) return std::nullopt;
+    out.values.push_back(std::move(series->values));
+  }
+  return out;
+}
+
+bool has_field(const ULog& log, const std::string& topic, const std::string& field) {
+  auto series = log.series(topic, 0, field);
+  return series && !series->timestamps.empty();
+}
+
+double seconds(std::uint64_t us) { return static_cast<double>(us) * 1e-6; }
+
+template <class Sample>
+void sort_by_time(std::vector<Sample>& samples) {
+  std::stable_sort(samples.begin(), samples.end(), [](const Sample& a, const Sample& b) { return a.t < b.t; });
+}
+
+constexpr double kInvalidRelative = 2147483647.0;  // PX4's "no sample" timestamp_relative
+
+}  // namespace
+
+RecordedFlight read_px4_flight(const ULog& log) {
+  RecordedFlight flight;
+  flight.name = log.source_name();
+  std::vector<std::string> missing;
+
+  // IMU.
+  if (auto imu = columns(log, "sensor_combined",
+                         {"gyro_rad[0]", "gyro_rad[1]", "gyro_rad[2]", "accelerometer_m_s2[0]", "accelerometer_m_s2[1]",
+                          "accelerometer_m_s2[2]"})) {
+    for (std::size_t i = 0; i < imu->size(); ++i) {
+      RecordedFlight::Imu s{seconds(imu->timestamps[i]), Vector3((*imu)(3, i), (*imu)(4, i), (*imu)(5, i)),
+                            Vector3((*imu)(0, i), (*imu)(1, i), (*imu)(2, i))};
+      if (imu->timestamps[i] == 0 || !s.specific_force.allFinite() || !s.angular_rate.allFinite()) continue;
+      flight.imu.push_back(s);
+    }
+    flight.notes.push_back("IMU: sensor_combined");
+  }
+  if (flight.imu.size() < 2) missing.push_back("IMU (sensor_combined with gyro_rad and accelerometer_m_s2)");
+
+  // GPS.
+  for (const std::string topic : {"vehicle_gps_position", "sensor_gps"}) {
+    const bool degrees = has_field(log, topic, "latitude_deg");
+    auto gps = degrees ? columns(log, topic, {"latitude_deg", "longitude_deg", "altitude_msl_m", "vel_n_m_s", "vel_e_m_s",
+                                              "vel_d_m_s", "vel_ned_valid", "fix_type", "eph", "epv"})
+                       : columns(log, topic, {"lat", "lon", "alt", "vel_n_m_s", "vel_e_m_s", "vel_d_m_s", "vel_ned_valid",
+                                              "fix_type", "eph", "epv"});
+    if (!gps) continue;
+    const double angle_scale = degrees ? 1.0 : 1e-7, alt_scale = degrees ? 1.0 : 1e-3;
+    // The origin: the autopilot's when logged valid, else the first 3D fix.
+    std::optional<std::array<double, 3>> origin;
+    if (auto ref = columns(log, "vehicle_local_position", {"ref_lat", "ref_lon", "ref_alt", "xy_global"})) {
+      for (std::size_t i = 0; i < ref->size(); ++i)
+        if ((*ref)(3, i) != 0.0 && std::isfinite((*ref)(0, i)) && std::isfinite((*ref)(1, i)) &&
+            std::isfinite((*ref)(2, i)) && (*ref)(0, i) != 0.0) {
+          origin = {(*ref)(0, i), (*ref)(1, i), (*ref)(2, i)};
+          flight.notes.push_back("local frame: the autopilot's origin (vehicle_local_position ref_lat/ref_lon)");
+          break;
+        }
+    }
+    for (std::size_t i = 0; i < gps->size(); ++i) {
+      if ((*gps)(7, i) < 3) continue;  // no 3D fix
+      const double lat = (*gps)(0, i) * angle_scale, lon = (*gps)(1, i) * angle_scale, alt = (*gps)(2, i) * alt_scale;
+      if (!std::isfinite(lat) || !std::isfinite(lon) || !std::isfinite(alt)) continue;
+      if (!origin) {
+        origin = {lat, lon, alt};
+        flight.notes.push_back("local frame: origin at the first 3D GPS fix (no valid autopilot origin logged)");
+      }
+      RecordedFlight::Gps s;
+      s.t = seconds(gps->timestamps[i]);
+      s.position = geodetic_to_ned(lat, lon, alt, (*origin)[0], (*origin)[1], (*origin)[2]);
+      s.velocity = Vector3((*gps)(3, i), (*gps)(4, i), (*gps)(5, i));
+      s.velocity_valid = (*gps)(6, i) != 0.0 && s.velocity.allFinite();
+      s.eph = (*gps)(8, i);
+      s.epv = (*gps)(9, i);
+      flight.gps.push_back(s);
+    }
+    flight.notes.push_back("GPS: " + topic);
+    break;
+  }
+  if (flight.gps.empty()) missing.push_back("GPS (vehicle_gps_position or sensor_gps with a 3D fix)");
+
+  // Barometer.
+  if (auto air = columns(log, "vehicle_air_data", {"baro_alt_meter"})) {
+    for (std::size_t i = 0; i < air->size(); ++i)
+      if (std::isfinite((*air)(0, i))) flight.baro_altitude.push_back({seconds(air->timestamps[i]), (*air)(0, i)});
+    flight.notes.push_back("barometer: vehicle_air_data.baro_alt_meter");
+  } else if (auto baro = columns(log, "sensor_baro", {"pressure"})) {
+    for (std::size_t i = 0; i < baro->size(); ++i)
+      if ((*baro)(0, i) > 0.0) flight.baro_altitude.push_back({seconds(baro->timestamps[i]), pressure_altitude((*baro)(0, i))});
+    flight.notes.push_back("barometer: sensor_baro.pressure (ISA altitude)");
+  } else if (auto old = columns(log, "sensor_combined", {"baro_alt_meter", "baro_timestamp_relative"})) {
+    for (std::size_t i = 0; i < old->size(); ++i)
+      if ((*old)(1, i) != kInvalidRelative && std::isfinite((*old)(0, i)))
+        flight.baro_altitude.push_back({seconds(old->timestamps[i]), (*old)(0, i)});
+    flight.notes.push_back("barometer: sensor_combined.baro_alt_meter");
+  }
+  if (flight.baro_altitude.empty())
+    missing.push_back("barometer (vehicle_air_data, sensor_baro or sensor_combined.baro_alt_meter)");
+
+  // Magnetometer.
+  if (auto mag = columns(log, "vehicle_magnetometer", {"magnetometer_ga[0]", "magnetometer_ga[1]", "magnetometer_ga[2]"})) {
+    for (std::size_t i = 0; i < mag->size(); ++i) {
+      const Vector3 field((*mag)(0, i), (*mag)(1, i), (*mag)(2, i));
+      if (field.allFinite() && field.norm() > 0) flight.magnetometer.push_back({seconds(mag->timestamps[i]), field});
+    }
+    flight.notes.push_back("magnetometer: vehicle_magnetometer");
+  } else if (auto raw = columns(log, "sensor_mag", {"x", "y", "z"})) {
+    for (std::size_t i = 0; i < raw->size(); ++i) {
+      const Vector3 field((*raw)(0, i), (*raw)(1, i), (*raw)(2, i));
+      if (field.allFinite() && field.norm() > 0) flight.magnetometer.push_back({seconds(raw->timestamps[i]), field});
+    }
+    flight.notes.push_back("magnetometer: sensor_mag (raw, not calibrated)");
+  } else if (auto old = columns(log, "sensor_combined", {"magnetometer_ga[0]", "magnetometer_ga[1]", "magnetometer_ga[2]",
+                                                          "magnetometer_timestamp_relative"})) {
+    for (std::size_t i = 0; i < old->size(); ++i) {
+      const Vector3 field((*old)(0, i), (*old)(1, i), (*old)(2, i));
+      if ((*old)(3, i) != kInvalidRelative && field.allFinite() && field.norm() > 0)
+        flight.magnetometer.push_back({seconds(old->timestamps[i]), field});
+    }
+    flight.notes.push_back("magnetometer: sensor_combined.magnetometer_ga");
+  }
+  if (flight.magnetometer.empty())
+    missing.push_back("magnetometer (vehicle_magnetometer, sensor_mag or sensor_combined.magnetometer_ga)");
+
+  if (!missing.empty()) {
+    std::string message = "cannot evaluate this log, missing:";
+    for (std::size_t i = 0; i < missing.size(); ++i) message += (i ? "; " : " ") + missing[i];
+    throw InputError(log.source_name(), 0, "", message);
+  }
+
+  // Attitude (initialisation and comparison).
+  if (auto att = columns(log, "vehicle_attitude", {"q[0]", "q[1]", "q[2]", "q[3]"})) {
+    for (std::size_t i = 0; i < att->size(); ++i) {
+      const Vector3 euler = multicopter::euler_from_quaternion((*att)(0, i), (*att)(1, i), (*att)(2, i), (*att)(3, i));
+      if (euler.allFinite() && att->timestamps[i] != 0) flight.attitude.push_back({seconds(att->timestamps[i]), euler});
+    }
+  }
+
+  // The autopilot's local position, for the vertical alignment and the reference.
+  std::vector<RecordedFlight::Triple> local;
+  if (auto lp = columns(log, "vehicle_local_position", {"x", "y", "z"}))
+    for (std::size_t i = 0; i < lp->size(); ++i)
+      local.push_back({seconds(lp->timestamps[i]), Vector3((*lp)(0, i), (*lp)(1, i), (*lp)(2, i))});
+  sort_by_time(local);
+
+  // Align the GPS heights (and, without the autopilot's origin, the horizontal position) with
+  // the autopilot's local frame at the first fix.
+  sort_by_time(flight.gps);
+  const bool autopilot_origin =
+      std::any_of(flight.notes.begin(), flight.notes.end(), [](const std::string& n) { return n.find("autopilot's origin") != std::string::npos; });
+  if (!local.empty()) {
+    const double t = flight.gps.front().t;
+    auto it = std::upper_bound(local.begin(), local.end(), t, [](double v, const RecordedFlight::Triple& s) { return v < s.t; });
+    const auto& at = it == local.begin() ? local.front() : *(it - 1);
+    Vector3 offset = at.value - flight.gps.front().position;
+    if (autopilot_origin) offset[0] = offset[1] = 0.0;
+    if (offset.allFinite()) {
+      for (auto& g : flight.gps) g.position += offset;
+      flight.notes.push_back(autopilot_origin ? "heights aligned with the autopilot's local z at the first fix"
+                                              : "position aligned with the autopilot's local position at the first fix");
+    }
+  }
+
+  // Setpoints.
+  for (const std::string topic : {"trajectory_setpoint", "vehicle_local_position_setpoint"}) {
+    auto sp = has_field(log, topic, "position[0]") ? columns(log, topic, {"position[0]", "position[1]", "position[2]"})
+                                                   : columns(log, topic, {"x", "y", "z"});
+    if (!sp) continue;
+    for (std::size_t i = 0; i < sp->size(); ++i)
+      flight.setpoint.push_back({seconds(sp->timestamps[i]), Vector3((*sp)(0, i), (*sp)(1, i), (*sp)(2, i))});
+    flight.notes.push_back("setpoints: " + topic);
+    break;
+  }
+  if (flight.setpoint.empty()) flight.notes.push_back("setpoints: none logged");
+  flight.autopilot_position = local;
+
+  // The autopilot's own innovation checks.
+  if (auto st = columns(log, "estimator_status", {"mag_test_ratio", "vel_test_ratio", "pos_test_ratio", "hgt_test_ratio"})) {
+    auto flags = columns(log, "estimator_status", {"gps_check_fail_flags"});
+    for (std::size_t i = 0; i < st->size(); ++i) {
+      RecordedFlight::AutopilotStatus s;
+      s.t = seconds(st->timestamps[i]);
+      s.mag_test_ratio = (*st)(0, i);
+      s.vel_test_ratio = (*st)(1, i);
+      s.pos_test_ratio = (*st)(2, i);
+      s.hgt_test_ratio = (*st)(3, i);
+      if (flags) s.gps_check_fail_flags = (*flags)(0, i);
+      if (st->timestamps[i] != 0) flight.autopilot_status.push_back(s);
+    }
+  }
+
+  // Declination: the autopilot's EKF2_MAG_DECL [deg] when logged, else 0.
+  if (auto p = log.parameters().find("EKF2_MAG_DECL"); p != log.parameters().end() && p->second.number()) {
+    flight.declination = *p->second.number() * std::numbers::pi / 180.0;
+    flight.notes.push_back("declination: EKF2_MAG_DECL = " + std::to_string(*p->second.number()) + " deg");
+  } else {
+    flight.notes.push_back("declination: 0 (EKF2_MAG_DECL not logged)");
+  }
+
+  sort_by_time(flight.imu);
+  sort_by_time(flight.baro_altitude);
+  sort_by_time(flight.magnetometer);
+  sort_by_time(flight.attitude);
+  sort_by_time(flight.setpoint);
+  sort_by_time(flight.autopilot_status);
+  return flight;
+}
+
+}  // namespace copterhealth::io
