@@ -59,12 +59,12 @@ struct ImuModelSettings {
   double accel_bias_initial_std = 0.5;  // [m/s^2] P(0) of the bias (for the evaluation's start)
   // Nominal measurement noise (standard deviations).
   double gps_horizontal_std = 0.7;    // [m]
-  double gps_vertical_std = 1.5;      // [m]
+  double gps_vertical_std = 1.0;      // [m]
   double gps_velocity_std = 0.3;      // [m/s]
   double baro_std = 1.2;              // [m]
   double heading_std = 0.2;           // [rad]
   // Anomaly variances V added to the suspect rows (policies inflate and discard).
-  double gps_position_anomaly_variance = 25.0;  // [m^2]
+  double gps_position_anomaly_variance = 9.0;   // [m^2]
   double gps_velocity_anomaly_variance = 4.0;   // [(m/s)^2]
   double baro_anomaly_variance = 25.0;          // [m^2]
   double compass_anomaly_variance = 1.0;        // [rad^2]

@@ -1,0 +1,250 @@
+// PX4 topic mapping and `evaluate --input FLIGHT.ulg`: the mapping on the real logs of
+// ../shared/data/flightlogs (skipped when the folder is absent), logs lacking topics, a log
+// cut in the middle, random bytes and a valid header over random bytes.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <random>
+#include <sstream>
+
+#include "copterhealth/core/error.hpp"
+#include "copterhealth/io/px4_flight.hpp"
+#include "copterhealth/io/ulog.hpp"
+#include "support/cli.hpp"
+
+namespace copterhealth {
+namespace {
+
+std::optional<std::string> flightlog_dir() {
+  if (const char* env = std::getenv("COPTERHEALTH_FLIGHTLOGS"); env != nullptr && *env != '\0') return env;
+  const std::string dir = COPTERHEALTH_TEST_DATA_DIR "/../../../shared/data/flightlogs";
+  if (std::filesystem::is_directory(dir)) return dir;
+  return std::nullopt;
+}
+
+std::string flightlog_path(const std::string& name) {
+  const auto dir = flightlog_dir();
+  if (!dir) return "";
+  const std::string path = *dir + "/" + name;
+  return std::filesystem::exists(path) ? path : "";
+}
+
+#define REQUIRE_FLIGHTLOG(variable, name)                                                             \
+  const std::string variable = flightlog_path(name);                                                 \
+  if (variable.empty())                                                                               \
+  GTEST_SKIP() << "shared flight log " << name                                                       \
+               << " not found (set COPTERHEALTH_FLIGHTLOGS or put shared/ beside the source tree)"
+
+// --- a few ULog bytes, written by hand ([spec] sections 2-3) --------------------------------
+std::string le(std::uint64_t value, std::size_t bytes) {
+  std::string out;
+  for (std::size_t i = 0; i < bytes; ++i) out += static_cast<char>((value >> (8 * i)) & 0xFF);
+  return out;
+}
+std::string f32(float value) {
+  std::uint32_t bits;
+  std::memcpy(&bits, &value, 4);
+  return le(bits, 4);
+}
+std::string header() { return std::string("\x55\x4c\x6f\x67\x01\x12\x35\x01", 8) + le(1'000'000, 8); }
+std::string message(char type, const std::string& payload) { return le(payload.size(), 2) + type + payload; }
+std::string flag_bits() { return message('B', std::string(40, '\0')); }
+
+/// A log with only an IMU topic (sensor_combined): GPS, barometer and magnetometer are missing.
+std::string imu_only_log() {
+  std::string bytes = header() + flag_bits();
+  bytes += message('F', "sensor_combined:uint64_t timestamp;float[3] gyro_rad;float[3] accelerometer_m_s2;");
+  bytes += message('A', std::string(1, '\0') + le(0, 2) + "sensor_combined");
+  for (int k = 0; k < 20; ++k) {
+    std::string sample = le(1'000'000 + 5000 * k, 8);
+    for (float v : {0.f, 0.f, 0.f, 0.f, 0.f, -9.8f}) sample += f32(v);
+    bytes += message('D', le(0, 2) + sample);
+  }
+  return bytes;
+}
+
+// --- geodesy, by hand ------------------------------------------------------------------------
+TEST(Px4Flight, GeodeticToNedIsTheFlatEarthApproximation) {
+  // 1e-5 deg of latitude = 6378137 * 1e-5 * pi / 180 = 1.11319 m; of longitude at 60 deg, half.
+  const Vector3 ned = io::geodetic_to_ned(60.00001, 10.00001, 105.0, 60.0, 10.0, 100.0);
+  EXPECT_NEAR(ned[0], 1.1131949, 1e-6);
+  EXPECT_NEAR(ned[1], 0.5565975, 1e-6);
+  EXPECT_NEAR(ned[2], -5.0, 1e-12);
+  // ISA: 101325 Pa is 0 m; 89874.6 Pa is 1000 m (standard atmosphere table).
+  EXPECT_NEAR(io::pressure_altitude(101325.0), 0.0, 1e-9);
+  EXPECT_NEAR(io::pressure_altitude(89874.6), 1000.0, 1.0);
+}
+
+// --- mapping on the real logs ----------------------------------------------------------------
+TEST(Px4Flight, CleanMissionMapsEverySensorTopicAndTheSetpoints) {
+  REQUIRE_FLIGHTLOG(path, "px4_fmuv3_quad_mission_rtl.ulg");
+  const auto flight = io::read_px4_flight(io::read_ulog(path));
+  // Sample counts from TOPICS.md (GPS: every sample has a 3D fix, fix_type 4).
+  EXPECT_EQ(flight.imu.size(), 341u);
+  EXPECT_EQ(flight.gps.size(), 179u);
+  EXPECT_EQ(flight.baro_altitude.size(), 110u);
+  EXPECT_EQ(flight.magnetometer.size(), 117u);
+  EXPECT_EQ(flight.attitude.size(), 1099u);
+  EXPECT_EQ(flight.setpoint.size(), 101u);  // trajectory_setpoint
+  EXPECT_EQ(flight.autopilot_status.size(), 107u);
+  EXPECT_NEAR(flight.declination * 180.0 / std::numbers::pi, 2.5557, 1e-3);  // EKF2_MAG_DECL
+  // Our GPS positions in the autopilot's frame agree with its own estimate to within a couple
+  // of metres over the whole flight (it fuses the same GPS): an independent check of the
+  // lat/lon conversion, the origin and the height alignment.
+  double worst_horizontal = 0.0, worst_vertical = 0.0;
+  for (const auto& g : flight.gps) {
+    auto it = std::lower_bound(flight.autopilot_position.begin(), flight.autopilot_position.end(), g.t,
+                               [](const auto& s, double v) { return s.t < v; });
+    if (it == flight.autopilot_position.end()) continue;
+    worst_horizontal = std::max(worst_horizontal, (it->value - g.position).head<2>().norm());
+    worst_vertical = std::max(worst_vertical, std::abs(it->value[2] - g.position[2]));
+  }
+  EXPECT_LT(worst_horizontal, 2.5);  // the vehicle flies at up to 5.7 m/s; the EKF lags the fix
+  EXPECT_LT(worst_vertical, 3.0);
+  // The magnetometer field is the calibrated one (|B| 0.45-0.50 G in SOURCES.md).
+  for (const auto& m : flight.magnetometer) EXPECT_NEAR(m.value.norm(), 0.475, 0.06);
+}
+
+TEST(Px4Flight, OctocopterUsesTheVehicleTopicsOfPx4_1_14) {
+  REQUIRE_FLIGHTLOG(path, "px4_cubeorange_octo_flight_kill.ulg");
+  const auto flight = io::read_px4_flight(io::read_ulog(path));
+  EXPECT_GT(flight.imu.size(), 10000u);  // sensor_combined at 186 Hz
+  EXPECT_EQ(flight.baro_altitude.size(), 279u);  // vehicle_air_data at 5 Hz over 55.7 s
+  EXPECT_FALSE(flight.gps.empty());
+  EXPECT_FALSE(flight.setpoint.empty());
+  // In Altitude mode the position setpoints are NaN on x and y: kept as NaN, per axis.
+  bool any_nan = false;
+  for (const auto& s : flight.setpoint) any_nan |= std::isnan(s.value[0]);
+  EXPECT_TRUE(any_nan);
+}
+
+TEST(Px4Flight, BenchLogsWithoutGpsAreRefusedNamingTheMissingTopics) {
+  REQUIRE_FLIGHTLOG(old, "px4_auavx21_bench_fmtv0.ulg");
+  try {
+    io::read_px4_flight(io::read_ulog(old));
+    FAIL() << "expected an InputError";
+  } catch (const InputError& error) {
+    const std::string what = error.what();
+    EXPECT_NE(what.find("vehicle_gps_position or sensor_gps"), std::string::npos) << what;
+    EXPECT_NE(what.find("barometer"), std::string::npos) << what;  // no barometer on that bench
+    EXPECT_EQ(what.find("magnetometer"), std::string::npos) << what;  // sensor_combined.magnetometer_ga
+  }
+  REQUIRE_FLIGHTLOG(appended, "px4_fmuv4pro_bench_appended3.ulg");
+  const auto result = testing::run_cli("evaluate --input '" + appended + "' --out /dev/null/x --no-figures");
+  EXPECT_EQ(result.exit_code, kExitBadInput) << result.output;
+  EXPECT_NE(result.output.find("GPS (vehicle_gps_position or sensor_gps"), std::string::npos) << result.output;
+}
+
+// --- the CLI ---------------------------------------------------------------------------------
+TEST(EvaluateUlog, LogLackingTopicsExitsTwoNamingThem) {
+  testing::TemporaryDirectory dir;
+  testing::write_file(dir.file("imu_only.ulg"), imu_only_log());
+  const auto result = testing::run_cli("evaluate --input '" + dir.file("imu_only.ulg") + "' --out '" +
+                                       dir.file("out") + "' --no-figures");
+  EXPECT_EQ(result.exit_code, kExitBadInput) << result.output;
+  for (const char* name : {"vehicle_gps_position", "sensor_gps", "vehicle_air_data", "sensor_baro",
+                           "vehicle_magnetometer", "sensor_mag"})
+    EXPECT_NE(result.output.find(name), std::string::npos) << name << " in " << result.output;
+  EXPECT_EQ(result.output.find("sensor_combined with"), std::string::npos) << result.output;  // IMU present
+  EXPECT_FALSE(std::filesystem::exists(dir.file("out/flight.csv")));
+}
+
+TEST(EvaluateUlog, RandomBytesAndAValidHeaderOverRandomBytesExitTwo) {
+  testing::TemporaryDirectory dir;
+  std::mt19937 rng(2024);
+  for (int trial = 0; trial < 6; ++trial) {
+    std::string noise(2000 + 3000 * trial, '\0');
+    for (char& c : noise) c = static_cast<char>(rng() & 0xFF);
+    for (const bool with_header : {false, true}) {
+      const std::string file = dir.file("random" + std::to_string(trial) + (with_header ? "h" : "") + ".ulg");
+      testing::write_file(file, with_header ? header() + noise : noise);
+      const auto result = testing::run_cli("evaluate --input '" + file + "' --out '" + dir.file("out") + "' --no-figures");
+      EXPECT_EQ(result.exit_code, kExitBadInput) << "trial " << trial << " header " << with_header << ": "
+                                                 << result.output;
+    }
+  }
+  // Without the extension, the magic alone selects the ULog path.
+  testing::write_file(dir.file("headerless_name"), header() + "garbage");
+  const auto result = testing::run_cli("evaluate --input '" + dir.file("headerless_name") + "' --out '" +
+                                       dir.file("out") + "' --no-figures");
+  EXPECT_EQ(result.exit_code, kExitBadInput) << result.output;
+  EXPECT_NE(result.output.find("missing"), std::string::npos) << result.output;
+}
+
+/// The last `t` of a flight.csv.
+double last_time(const std::string& csv) {
+  std::istringstream in(csv);
+  std::string line, last;
+  while (std::getline(in, line))
+    if (!line.empty()) last = line;
+  const auto first_comma = last.find(',');
+  return std::stod(last.substr(first_comma + 1, last.find(',', first_comma + 1) - first_comma - 1));
+}
+
+TEST(EvaluateUlog, CleanMissionIsJudgedHealthyMostOfTheTime) {
+  REQUIRE_FLIGHTLOG(path, "px4_fmuv3_quad_mission_rtl.ulg");
+  testing::TemporaryDirectory dir;
+  const auto result = testing::run_cli("evaluate --input '" + path + "' --out '" + dir.file("out") + "' --no-figures");
+  ASSERT_EQ(result.exit_code, 0) << result.output;
+  const std::string csv = testing::read_file(dir.file("out/flight.csv"));
+  ASSERT_EQ(csv.substr(0, 4), "k,t,");
+  for (const char* column : {"est_px", "est_py", "est_pz", "mode_id", "mu_1", "mu_4", ",H,", "pM_x", "pM_z",
+                             "test_ratio_gps_pos", "test_ratio_baro", "test_ratio_mag", "px4_mag_test_ratio"})
+    EXPECT_NE(csv.find(column), std::string::npos) << column;
+  const std::string summary = testing::read_file(dir.file("out/summary.json"));
+  // The must-show of issue 7 in a number: healthy recognised at least 80% of the steps.
+  const auto at = summary.find("\"healthy\":", summary.find("time_fraction_recognised"));
+  ASSERT_NE(at, std::string::npos) << summary;
+  EXPECT_GT(std::stod(summary.substr(at + 10)), 0.8) << summary;
+  EXPECT_NEAR(last_time(csv), 5120.45, 0.05);  // the last sensor_combined sample
+}
+
+TEST(EvaluateUlog, GpsRejectedLogIsJudgedAGpsAnomalyWhileTheAutopilotRejectedIt) {
+  REQUIRE_FLIGHTLOG(path, "px4_fmuv5_quad_hops_gps_rejected.ulg");
+  testing::TemporaryDirectory dir;
+  const auto result = testing::run_cli("evaluate --input '" + path + "' --out '" + dir.file("out") + "' --no-figures");
+  ASSERT_EQ(result.exit_code, 0) << result.output;
+  const std::string summary = testing::read_file(dir.file("out/summary.json"));
+  const auto at = summary.find("\"gps\":", summary.find("time_fraction_recognised"));
+  ASSERT_NE(at, std::string::npos) << summary;
+  EXPECT_GT(std::stod(summary.substr(at + 6)), 0.1) << summary;
+}
+
+TEST(EvaluateUlog, LogCutInTheMiddleIsEvaluatedUpToTheCut) {
+  REQUIRE_FLIGHTLOG(path, "px4_fmuv3_quad_mission_rtl.ulg");
+  testing::TemporaryDirectory dir;
+  const std::string bytes = testing::read_file(path);
+  testing::write_file(dir.file("cut.ulg"), bytes.substr(0, bytes.size() / 2));
+  const auto result = testing::run_cli("evaluate --input '" + dir.file("cut.ulg") + "' --out '" + dir.file("out") +
+                                       "' --no-figures");
+  ASSERT_EQ(result.exit_code, 0) << result.output;
+  const double t_cut = last_time(testing::read_file(dir.file("out/flight.csv")));
+  // The reader keeps every complete message before the cut: the last IMU sample in the first
+  // half of the file.
+  const io::ULog cut = io::ULog::parse(std::as_bytes(std::span(bytes.data(), bytes.size() / 2)), "cut");
+  const auto* imu = cut.timestamps("sensor_combined");
+  ASSERT_NE(imu, nullptr);
+  EXPECT_NEAR(t_cut, imu->back() * 1e-6, 1e-6);
+  EXPECT_GT(t_cut, 5090.0);  // well past the start (5080.9 s) ...
+  EXPECT_LT(t_cut, 5115.0);  // ... and before the end (5120.5 s)
+}
+
+TEST(EvaluateUlog, UnknownSettingAndCsvOnlyOptionsAreRefused) {
+  REQUIRE_FLIGHTLOG(path, "px4_fmuv5_quad_hops_gps_rejected.ulg");
+  testing::TemporaryDirectory dir;
+  auto result = testing::run_cli("evaluate --input '" + path + "' --out '" + dir.file("o") + "' --set model.nope=1");
+  EXPECT_EQ(result.exit_code, kExitBadInput) << result.output;
+  EXPECT_NE(result.output.find("model.nope"), std::string::npos) << result.output;
+  result = testing::run_cli("evaluate --input '" + path + "' --out '" + dir.file("o") + "' --estimator ekf");
+  EXPECT_EQ(result.exit_code, kExitBadInput) << result.output;
+  result = testing::run_cli("evaluate --input '" + path + "' --out '" + dir.file("o") +
+                            "' --no-figures --set health.eps=5 --set model.baro_std=2");
+  EXPECT_EQ(result.exit_code, 0) << result.output;
+  EXPECT_NE(testing::read_file(dir.file("o/summary.json")).find("\"eps\": 5.0"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace copterhealth

@@ -1,0 +1,176 @@
+// The IMU-driven kinematic model of the log evaluation: Jacobian against central differences,
+// hand-derived transitions, the Euler/quaternion and magnetometer-heading helpers against
+// independent constructions, and the mode structure.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include <Eigen/Geometry>
+
+#include "copterhealth/core/angle.hpp"
+#include "copterhealth/multicopter/imu_model.hpp"
+#include "support/finite_difference.hpp"
+
+namespace copterhealth::multicopter {
+namespace {
+
+using namespace imu;
+
+ImuModel::State random_state(std::mt19937& rng) {
+  std::uniform_real_distribution<double> any(-3.0, 3.0), angle(-1.2, 1.2), bias(-0.5, 0.5);
+  ImuModel::State x;
+  for (int i = 0; i < 6; ++i) x[i] = any(rng);
+  x[kRoll] = angle(rng);
+  x[kPitch] = angle(rng);  // away from +-pi/2, where the Euler rates are singular
+  x[kYaw] = 2.5 * angle(rng);
+  for (int i = kBx; i <= kBz; ++i) x[i] = bias(rng);
+  return x;
+}
+
+ImuInput random_input(std::mt19937& rng) {
+  std::normal_distribution<double> n(0.0, 1.0);
+  ImuInput u;
+  u.specific_force = Vector3(2 * n(rng), 2 * n(rng), -9.8 + 2 * n(rng));
+  u.angular_rate = Vector3(n(rng), n(rng), n(rng));
+  u.dt = 0.02 + 0.05 * std::abs(n(rng));
+  return u;
+}
+
+TEST(ImuModel, TransitionJacobianMatchesCentralDifferences) {
+  const ImuModel model;
+  std::mt19937 rng(7);
+  for (int trial = 0; trial < 50; ++trial) {
+    const auto x = random_state(rng);
+    const auto u = random_input(rng);
+    for (int mode = 0; mode < ImuModel::kModeCount; ++mode) {
+      const auto numeric = testing::numerical_jacobian(
+          [&](const ImuModel::State& s) { return model.transition(mode, s, u); }, x);
+      EXPECT_TRUE(testing::jacobians_agree(model.transition_jacobian(mode, x, u), numeric)) << "trial " << trial;
+    }
+  }
+}
+
+TEST(ImuModel, LevelAtRestStaysAtRest) {
+  // Hand-derived: level, no bias, the accelerometer reads -g on body z: v' = v, p' = p + v dt.
+  const ImuModel model;
+  ImuModel::State x = ImuModel::State::Zero();
+  x[kVn] = 1.0;
+  x[kYaw] = 0.7;
+  ImuInput u;
+  u.specific_force = Vector3(0, 0, -model.settings().g);
+  u.dt = 0.1;
+  const auto next = model.transition(kHealthy, x, u);
+  EXPECT_NEAR(next[kPn], 0.1, 1e-15);
+  EXPECT_NEAR(next[kVn], 1.0, 1e-15);
+  EXPECT_NEAR(next[kVd], 0.0, 1e-12);
+  EXPECT_NEAR(next[kYaw], 0.7, 1e-15);
+}
+
+TEST(ImuModel, PitchedBodyAcceleratesAlongItsThrust) {
+  // Pitched nose-down by 0.1 rad with yaw 0 and thrust cancelling gravity vertically:
+  // f_b = (0, 0, -g / cos 0.1); R f_b has north component -g tan(0.1) (forward = north).
+  const ImuModel model;
+  const double g = model.settings().g, pitch = -0.1;
+  ImuModel::State x = ImuModel::State::Zero();
+  x[kPitch] = pitch;
+  ImuInput u;
+  u.specific_force = Vector3(0, 0, -g / std::cos(pitch));
+  u.dt = 1.0;
+  const auto next = model.transition(kHealthy, x, u);
+  EXPECT_NEAR(next[kVn], g * std::tan(-pitch), 1e-12);
+  EXPECT_NEAR(next[kVd], 0.0, 1e-12);
+  // A bias equal to the reading leaves only gravity.
+  x[kBx] = u.specific_force[0];
+  x[kBy] = u.specific_force[1];
+  x[kBz] = u.specific_force[2];
+  EXPECT_NEAR(model.transition(kHealthy, x, u)[kVd], g, 1e-12);
+}
+
+TEST(ImuModel, YawRateTurnsYawAtAnyRollWhenPitchIsZero) {
+  // With pitch 0, psi' = sin(phi) q + cos(phi) r: a body rate along the gravity direction.
+  const ImuModel model;
+  ImuModel::State x = ImuModel::State::Zero();
+  const double roll = 0.3;
+  x[kRoll] = roll;
+  ImuInput u;
+  u.angular_rate = Vector3(0, std::sin(roll), std::cos(roll));  // unit rate about NED down
+  u.dt = 0.01;
+  const auto next = model.transition(kHealthy, x, u);
+  EXPECT_NEAR(next[kYaw], 0.01, 1e-15);
+  EXPECT_NEAR(next[kRoll], roll, 1e-15);
+  EXPECT_NEAR(next[kPitch], 0.0, 1e-15);
+}
+
+TEST(ImuModel, QuaternionToEulerInvertsTheRotation) {
+  // An independent construction: the quaternion of Rz(yaw) Ry(pitch) Rx(roll) as a product of
+  // the three elementary quaternions, then back to the angles and to the same matrix.
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> angle(-1.4, 1.4);
+  for (int trial = 0; trial < 100; ++trial) {
+    const double roll = 2 * angle(rng), pitch = angle(rng), yaw = 2 * angle(rng);
+    const Eigen::Quaterniond q = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
+                                 Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
+                                 Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX());
+    const Vector3 euler = euler_from_quaternion(q.w(), q.x(), q.y(), q.z());
+    EXPECT_NEAR(euler[0], roll, 1e-9);
+    EXPECT_NEAR(euler[1], pitch, 1e-9);
+    EXPECT_NEAR(euler[2], yaw, 1e-9);
+    EXPECT_TRUE(rotation_from_euler(roll, pitch, yaw).isApprox(q.toRotationMatrix(), 1e-12));
+  }
+}
+
+TEST(ImuModel, MagnetometerHeadingRecoversTheYawAtAnyTilt) {
+  // The earth field in NED with inclination 60 deg pointing to magnetic north, which lies
+  // `declination` east of true north; the body reading is R^T m_ned.
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> angle(-1.0, 1.0);
+  const double inclination = 60.0 * std::numbers::pi / 180.0;
+  for (int trial = 0; trial < 100; ++trial) {
+    const double roll = angle(rng), pitch = angle(rng), yaw = 3.0 * angle(rng), declination = 0.2 * angle(rng);
+    const Vector3 m_ned = 0.5 * Vector3(std::cos(inclination) * std::cos(declination),
+                                        std::cos(inclination) * std::sin(declination), std::sin(inclination));
+    const Vector3 body = rotation_from_euler(roll, pitch, yaw).transpose() * m_ned;
+    const double heading = heading_from_magnetometer(body, roll, pitch, declination);
+    EXPECT_NEAR(wrap_to_pi(heading - yaw), 0.0, 1e-12) << "trial " << trial;
+  }
+  EXPECT_TRUE(std::isnan(heading_from_magnetometer(Vector3(0, 0, 0.4), 0.0, 0.0, 0.0)));
+}
+
+TEST(ImuModel, ModesDistrustTheirSensorsRows) {
+  const ImuModel model;
+  EXPECT_FALSE(model.observation(kHealthy).suspect.any());
+  const auto& gps = model.observation(kGpsAnomaly).suspect;
+  for (int i = 0; i < ImuModel::kMeasurementDim; ++i) EXPECT_EQ(gps[i], i <= kGpsVd) << i;
+  EXPECT_EQ(model.observation(kBaroAnomaly).suspect.count(), 1);
+  EXPECT_TRUE(model.observation(kBaroAnomaly).suspect[kBaroD]);
+  EXPECT_EQ(model.observation(kCompassAnomaly).suspect.count(), 1);
+  EXPECT_TRUE(model.observation(kCompassAnomaly).suspect[kHeading]);
+  EXPECT_TRUE(model.observation(kHealthy).angular[kHeading]);
+  // H picks p, v, p_D and psi.
+  ImuModel::State x;
+  for (int i = 0; i < ImuModel::kStateDim; ++i) x[i] = i + 1;
+  const auto y = model.observation(kHealthy).H * x;
+  EXPECT_EQ(y[kGpsN], 1);
+  EXPECT_EQ(y[kGpsVd], 6);
+  EXPECT_EQ(y[kBaroD], 3);
+  EXPECT_EQ(y[kHeading], 9);
+}
+
+TEST(ImuModel, TransitionMatrixFollowsTheRatesForTheStep) {
+  ImuModelSettings settings;
+  settings.nominal_dt = 0.2;
+  const ImuModel model(settings);
+  const auto pi = model.transition_matrix();
+  for (int a = 0; a < 4; ++a) EXPECT_NEAR(pi.row(a).sum(), 1.0, 1e-14);
+  EXPECT_NEAR(pi(kHealthy, kGpsAnomaly), 1.0 - std::exp(-settings.anomaly_onset_rate * 0.2), 1e-15);
+  EXPECT_NEAR(pi(kBaroAnomaly, kHealthy), 1.0 - std::exp(-settings.anomaly_recovery_rate * 0.2), 1e-15);
+  EXPECT_NEAR(pi(kBaroAnomaly, kCompassAnomaly), 1.0 - std::exp(-settings.anomaly_switch_rate * 0.2), 1e-15);
+  EXPECT_NEAR(model.initial_probabilities().sum(), 1.0, 1e-15);
+  // Process noise scales with the step: Q_v = (accel_noise dt)^2.
+  EXPECT_NEAR(model.process_noise(0)(kVn, kVn), std::pow(settings.accel_noise * 0.2, 2), 1e-15);
+}
+
+}  // namespace
+}  // namespace copterhealth::multicopter
