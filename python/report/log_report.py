@@ -89,14 +89,16 @@ def draw(directory, dpi):
 
     ax = axes[2]
     pairs = [("test_ratio_gps_pos", "px4_pos_test_ratio", "GPS pos", "#d62728"),
+             ("test_ratio_gps_hgt", None, "GPS height", "#ff7f0e"),
              ("test_ratio_baro", "px4_hgt_test_ratio", "baro / height", "#1f77b4"),
              ("test_ratio_mag", "px4_mag_test_ratio", "compass", "#9467bd")]
     for ours, theirs, label, colour in pairs:
         y = numbers(np, flight[ours])
         ax.semilogy(t[~np.isnan(y)], np.maximum(y[~np.isnan(y)], 1e-4), ".", ms=2.5, color=colour,
                     label=f"ours {label}")
-        ax.semilogy(t, np.maximum(numbers(np, flight[theirs]), 1e-4), lw=0.8, color=colour,
-                    label=f"autopilot {label}")
+        if theirs is not None:
+            ax.semilogy(t, np.maximum(numbers(np, flight[theirs]), 1e-4), lw=0.8, color=colour,
+                        label=f"autopilot {label}")
     ax.axhline(1.0, color="k", lw=0.8, ls="--")
     ax.set_ylabel("test ratio")
     ax.set_ylim(1e-4, max(10.0, ax.get_ylim()[1]))
@@ -115,13 +117,16 @@ def draw(directory, dpi):
     plt.close(fig)
 
     fig, axes = plt.subplots(4, 1, figsize=(9, 7), sharex=True)
-    rows = [("test_ratio_gps_pos", "px4_pos_test_ratio", "GPS horizontal position"),
+    rows = [("test_ratio_gps_pos", "px4_pos_test_ratio", "GPS horizontal position (ours: dots; also GPS height, x)"),
             ("test_ratio_gps_vel", "px4_vel_test_ratio", "GPS velocity"),
             ("test_ratio_baro", "px4_hgt_test_ratio", "barometer (autopilot: its height source)"),
             ("test_ratio_mag", "px4_mag_test_ratio", "compass heading (autopilot: magnetometer)")]
     for ax, (ours, theirs, label) in zip(axes, rows):
         y = numbers(np, flight[ours])
         ax.semilogy(t[~np.isnan(y)], np.maximum(y[~np.isnan(y)], 1e-4), ".", ms=3, label="ours")
+        if ours == "test_ratio_gps_pos":
+            h = numbers(np, flight["test_ratio_gps_hgt"])
+            ax.semilogy(t[~np.isnan(h)], np.maximum(h[~np.isnan(h)], 1e-4), "x", ms=3, label="ours, GPS height")
         ax.semilogy(t, np.maximum(numbers(np, flight[theirs]), 1e-4), lw=0.9, label="autopilot")
         ax.axhline(1.0, color="k", lw=0.8, ls="--")
         ax.set_title(label, fontsize=9)
