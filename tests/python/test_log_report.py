@@ -1,0 +1,67 @@
+"""log_report.py on a small synthetic flight.csv and summary.json in the format of
+`copterhealth evaluate --input FLIGHT.ulg` (docs/formats.md): figures and report.html are
+written, the page carries the summary's numbers, and bad input exits 2."""
+
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("numpy", reason="the figures need NumPy (Debian: python3-numpy)")
+pytest.importorskip("matplotlib", reason="the figures need matplotlib (Debian: python3-matplotlib)")
+
+SCRIPT = Path(__file__).resolve().parents[2] / "python" / "report" / "log_report.py"
+
+COLUMNS = ("k,t,est_px,est_py,est_pz,est_vx,est_vy,est_vz,est_phi,est_theta,est_psi,est_bax,est_bay,est_baz,"
+           "std_px,std_py,std_pz,mu_1,mu_2,mu_3,mu_4,mode_id,H,H_threshold,pM_x,pM_y,pM_z,pM_source,"
+           "y_gps_n,y_gps_e,y_gps_d,y_gps_vn,y_gps_ve,y_gps_vd,y_baro_d,y_heading,"
+           "test_ratio_gps_pos,test_ratio_gps_vel,test_ratio_gps_hgt,test_ratio_baro,test_ratio_mag,"
+           "px4_x,px4_y,px4_z,px4_pos_test_ratio,px4_vel_test_ratio,px4_hgt_test_ratio,px4_mag_test_ratio,"
+           "px4_gps_check_fail_flags").split(",")
+
+
+def write_flight(directory, steps=200):
+    with open(directory / "flight.csv", "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(COLUMNS)
+        for k in range(steps):
+            gps = k % 10 == 0
+            gps_bad = k > steps // 2
+            row = {c: "0" for c in COLUMNS}
+            row.update(k=k, t=100 + 0.01 * k, mode_id=2 if gps_bad else 1, pM_source="SSS",
+                       mu_1=0.05 if gps_bad else 0.95, mu_2=0.93 if gps_bad else 0.03, mu_3=0.01, mu_4=0.01,
+                       H=0.2 if gps_bad else 1.0, H_threshold=0 if gps_bad else 1)
+            for c in ("y_gps_n", "y_gps_e", "y_gps_d", "y_gps_vn", "y_gps_ve", "y_gps_vd",
+                      "test_ratio_gps_pos", "test_ratio_gps_vel", "test_ratio_gps_hgt"):
+                row[c] = ("3.5" if gps_bad else "0.01") if gps else ""
+            for c in ("y_baro_d", "y_heading", "test_ratio_baro", "test_ratio_mag", "px4_gps_check_fail_flags"):
+                row[c] = "0.02" if k % 20 == 0 else ""
+            writer.writerow([row[c] for c in COLUMNS])
+    summary = {"input": "synthetic.ulg", "steps": steps, "t_start": 100.0, "t_end": 100 + 0.01 * (steps - 1),
+               "nominal_dt": 0.01, "mean_H": 0.6,
+               "time_fraction_recognised": {"none": 0.0, "healthy": 0.505, "gps": 0.495, "baro": 0.0, "compass": 0.0},
+               "test_ratio_names": ["gps_pos", "gps_vel", "gps_hgt", "baro", "mag"],
+               "max_test_ratio": [3.5, 3.5, 3.5, 0.02, 0.02],
+               "fraction_test_ratio_above_1": [0.5, 0.5, 0.5, 0.0, 0.0],
+               "reference_sources": "SSS 100%", "notes": ["GPS: vehicle_gps_position"], "settings": {"eps": 2.0}}
+    (directory / "summary.json").write_text(json.dumps(summary))
+
+
+def test_figures_and_page_are_written(tmp_path):
+    write_flight(tmp_path)
+    result = subprocess.run([sys.executable, str(SCRIPT), str(tmp_path), "--dpi", "40"], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    for name in ("figures/overview.png", "figures/test_ratios.png", "report.html"):
+        assert (tmp_path / name).stat().st_size > 1000, name
+    page = (tmp_path / "report.html").read_text()
+    assert "49.5%" in page  # the GPS share of time_fraction_recognised
+    assert "vehicle_gps_position" in page
+
+
+def test_missing_input_exits_2(tmp_path):
+    result = subprocess.run([sys.executable, str(SCRIPT), str(tmp_path)], capture_output=True, text=True)
+    assert result.returncode == 2
+    assert "flight.csv" in result.stderr
