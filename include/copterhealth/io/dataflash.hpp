@@ -1,0 +1,50 @@
+// ArduPilot DataFlash (.bin) log reader (issue 7 item 6, stretch; docs/real-flights.md).
+// The format is self-describing: every message is 0xA3 0x95 <type> <payload>, and FMT messages
+// (type 128, 89 bytes) give each type's name, total length, field format characters and
+// column names. Reading is bounds-checked; bytes that do not start a known message are skipped
+// one at a time (counted), and a message cut at the end of the file is dropped.
+// Only the reader exists: the log evaluation does not map DataFlash messages yet.
+#pragma once
+
+#include <cstddef>
+#include <map>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace copterhealth::io {
+
+struct DataFlashFormat {
+  std::uint8_t type = 0;
+  std::uint8_t length = 0;  // whole message, the 3 header bytes included
+  std::string name;
+  std::string format;       // ArduPilot format characters
+  std::vector<std::string> columns;
+};
+
+class DataFlashLog {
+ public:
+  /// InputError naming the file when it cannot be read or holds no FMT message.
+  static DataFlashLog read(const std::string& path);
+  static DataFlashLog parse(std::span<const std::byte> bytes, std::string source_name);
+
+  const std::map<std::string, DataFlashFormat>& formats() const { return formats_; }
+  /// Messages read of a type name (0 when none).
+  std::size_t count(const std::string& name) const;
+  /// The numeric values of one column, in file order (scaled as the format says: 'c', 'C', 'e',
+  /// 'E' divided by 100, 'L' by 1e7). nullopt for an unknown name or column or a text column.
+  std::optional<std::vector<double>> column(const std::string& name, const std::string& column) const;
+  std::size_t skipped_bytes() const { return skipped_bytes_; }
+
+ private:
+  std::string source_name_;
+  std::map<std::string, DataFlashFormat> formats_;
+  std::map<std::string, std::vector<std::vector<double>>> rows_;  // by name: one row per message
+  std::size_t skipped_bytes_ = 0;
+};
+
+/// The size in bytes of one DataFlash format character; 0 when unknown.
+std::size_t dataflash_field_size(char format);
+
+}  // namespace copterhealth::io

@@ -1,0 +1,90 @@
+// The ArduPilot DataFlash reader against the inventory of the shared crash log (TOPICS.md,
+// written by a separate parser) and DroneKit-LA's numbers quoted in SOURCES.md; cut and random
+// input.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <random>
+
+#include "copterhealth/core/error.hpp"
+#include "copterhealth/io/dataflash.hpp"
+#include "support/cli.hpp"
+
+namespace copterhealth {
+namespace {
+
+std::string crash_log_path() {
+  std::string dir = COPTERHEALTH_TEST_DATA_DIR "/../../../shared/data/flightlogs";
+  if (const char* env = std::getenv("COPTERHEALTH_FLIGHTLOGS"); env != nullptr && *env != '\0') dir = env;
+  const std::string path = dir + "/ardupilot_copter_log171_compass_ekf_crash.bin";
+  return std::filesystem::exists(path) ? path : "";
+}
+
+#define REQUIRE_CRASH_LOG(variable)                                                                   \
+  const std::string variable = crash_log_path();                                                     \
+  if (variable.empty()) GTEST_SKIP() << "shared ArduPilot log not found (put shared/ beside the source tree)"
+
+TEST(DataFlash, CrashLogMatchesTheInventory) {
+  REQUIRE_CRASH_LOG(path);
+  const auto log = io::DataFlashLog::read(path);
+  EXPECT_EQ(log.skipped_bytes(), 0u);  // TOPICS.md: "Undecodable bytes skipped: 0"
+  const std::map<std::string, std::size_t> expected = {
+      {"AHR2", 2359}, {"ATT", 2383},  {"BAR2", 2383}, {"BARO", 2383}, {"CTUN", 2383}, {"CURR", 2384},
+      {"EKF1", 2383}, {"EKF4", 2383}, {"GPS", 1199},  {"IMU", 11916}, {"IMU3", 11916}, {"MAG", 2384},
+      {"MAG3", 2383}, {"NTUN", 2018}, {"PARM", 491},  {"RCOU", 11916}, {"UBX3", 1203}, {"MODE", 3}};
+  for (const auto& [name, count] : expected) EXPECT_EQ(log.count(name), count) << name;
+  const auto time = log.column("ATT", "TimeMS");
+  ASSERT_TRUE(time);
+  EXPECT_NEAR(time->front() / 1000.0, 11.478, 5e-4);
+  EXPECT_NEAR(time->back() / 1000.0, 253.981, 5e-4);
+  EXPECT_FALSE(log.column("PARM", "Name"));  // text
+  EXPECT_FALSE(log.column("ATT", "NoSuchColumn"));
+}
+
+TEST(DataFlash, CrashLogShowsTheFaultyThirdCompassAndTheEkfRejection) {
+  REQUIRE_CRASH_LOG(path);
+  const auto log = io::DataFlashLog::read(path);
+  auto magnitude_range = [&](const std::string& name) {
+    const auto x = *log.column(name, "MagX"), y = *log.column(name, "MagY"), z = *log.column(name, "MagZ");
+    double lo = 1e300, hi = 0;
+    for (std::size_t i = 0; i < x.size(); ++i) {
+      const double b = std::sqrt(x[i] * x[i] + y[i] * y[i] + z[i] * z[i]);
+      lo = std::min(lo, b);
+      hi = std::max(hi, b);
+    }
+    return std::pair(lo, hi);
+  };
+  // SOURCES.md (in flight): MAG3 |B| 171-1323 mGauss, MAG 571-632; over the whole log the
+  // range can only be wider.
+  const auto [lo3, hi3] = magnitude_range("MAG3");
+  EXPECT_LE(lo3, 172.0);
+  EXPECT_GE(hi3, 1322.0);
+  const auto [lo1, hi1] = magnitude_range("MAG");
+  EXPECT_LT(hi1, 1.5 * 632.0);  // the first compass stays sane
+  const auto sv = *log.column("EKF4", "SV");
+  EXPECT_NEAR(*std::max_element(sv.begin(), sv.end()), 3.09, 0.01);  // velocity test ratio peak
+}
+
+TEST(DataFlash, CutFileIsReadUpToTheCutAndRandomBytesAreRefused) {
+  REQUIRE_CRASH_LOG(path);
+  const std::string bytes = testing::read_file(path);
+  const auto full = io::DataFlashLog::read(path);
+  const std::string half = bytes.substr(0, bytes.size() / 2 + 7);  // mid-message
+  const auto cut = io::DataFlashLog::parse(std::as_bytes(std::span(half.data(), half.size())), "cut");
+  EXPECT_GT(cut.count("IMU"), full.count("IMU") / 3);
+  EXPECT_LT(cut.count("IMU"), full.count("IMU"));
+  std::mt19937 rng(5);
+  std::string noise(100000, '\0');
+  for (char& c : noise) c = static_cast<char>(rng() & 0xFF);
+  EXPECT_THROW(io::DataFlashLog::parse(std::as_bytes(std::span(noise.data(), noise.size())), "noise"), InputError);
+  // Random bytes after the real formats: read, skipped byte by byte, never out of bounds.
+  const std::string mixed = bytes.substr(0, 200000) + noise;
+  const auto tail = io::DataFlashLog::parse(std::as_bytes(std::span(mixed.data(), mixed.size())), "mixed");
+  EXPECT_GT(tail.skipped_bytes(), 50000u);
+}
+
+}  // namespace
+}  // namespace copterhealth
