@@ -9,6 +9,7 @@
 #include "copterhealth/core/error.hpp"
 #include "copterhealth/evaluation/case_study.hpp"
 #include "copterhealth/evaluation/log_evaluation.hpp"
+#include "copterhealth/io/dataflash.hpp"
 #include "copterhealth/io/flight_csv.hpp"
 #include "copterhealth/io/log_flight_csv.hpp"
 #include "copterhealth/io/metrics_json.hpp"
@@ -32,14 +33,21 @@ struct EvaluateOptions {
   bool figures = true;
   bool estimator_given = false;
   bool scenario_given = false;
+  std::string compass = "MAG";  // ArduPilot logs: which compass message
 };
+
+bool is_dataflash(const std::string& path) {
+  if (path == "-") return false;
+  return path.ends_with(".bin") || path.ends_with(".BIN") || io::has_dataflash_magic(path);
+}
 
 bool is_ulog(const std::string& path) {
   if (path == "-") return false;
   return path.ends_with(".ulg") || path.ends_with(".ULG") || io::has_ulog_magic(path);
 }
 
-/// `evaluate --input FLIGHT.ulg`: the IMU-driven IMM on a real PX4 flight (docs/real-flights.md).
+/// `evaluate --input FLIGHT.ulg` (or an ArduPilot FLIGHT.bin): the IMU-driven IMM on a real
+/// flight (docs/real-flights.md).
 int evaluate_ulog(const EvaluateOptions& options) {
   if (options.scenario_given)
     throw InputError("", 0, "--scenario", "a ULog is evaluated with the log model; use --set for its settings");
@@ -53,8 +61,9 @@ int evaluate_ulog(const EvaluateOptions& options) {
   std::error_code error;
   if (!std::filesystem::is_regular_file(options.input, error)) throw InputError(options.input, 0, "--input", "no such file");
   std::fprintf(stderr, "copterhealth evaluate: reading %s ...\n", options.input.c_str());
-  const io::ULog log = io::read_ulog(options.input);
-  const evaluation::RecordedFlight flight = io::read_px4_flight(log);
+  const evaluation::RecordedFlight flight =
+      is_dataflash(options.input) ? io::read_dataflash_flight(io::DataFlashLog::read(options.input), options.compass)
+                                  : io::read_px4_flight(io::read_ulog(options.input));
   for (const auto& note : flight.notes) std::fprintf(stderr, "  %s\n", note.c_str());
 
   const std::filesystem::path out(options.out);
@@ -95,7 +104,7 @@ int evaluate_ulog(const EvaluateOptions& options) {
 }
 
 int evaluate(const EvaluateOptions& options) {
-  if (is_ulog(options.input)) return evaluate_ulog(options);
+  if (is_ulog(options.input) || is_dataflash(options.input)) return evaluate_ulog(options);
   const multicopter::Scenario scenario = io::load_scenario(options.scenario, overrides_of(options.sets));
   auto observer = multicopter::make_observer(options.estimator, scenario);
   if (!observer || options.estimator == "ideal")
@@ -167,6 +176,7 @@ void add_evaluate_command(CLI::App& app, Action& action) {
                       "Scenario whose vehicle, noises and estimator settings the model uses (CSV input)")
       ->capture_default_str();
   command->add_flag("!--no-figures", options->figures, "ULog input: write CSV and JSON only");
+  command->add_option("--compass", options->compass, "ArduPilot .bin input: MAG, MAG2 or MAG3")->capture_default_str();
   command->add_option("--set", options->sets, "Scenario override KEY=VALUE, e.g. estimator.policy=drop (repeatable)");
   command->add_option("--out", options->out, "Output directory, or - to stream flight.csv rows to stdout")
       ->capture_default_str();

@@ -1,5 +1,6 @@
 #include "copterhealth/io/dataflash.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -134,6 +135,8 @@ DataFlashLog DataFlashLog::parse(std::span<const std::byte> bytes, std::string s
       row.push_back(value_of(c, p));
       p += dataflash_field_size(c);
     }
+    if (format.name == "PARM" && format.format == "Nf")
+      log.parameters_[text(bytes.data() + i + 3, 16)] = row[1];
     log.rows_[format.name].push_back(std::move(row));
     i += format.length;
   }
@@ -159,6 +162,129 @@ std::optional<std::vector<double>> DataFlashLog::column(const std::string& name,
   if (rows != rows_.end())
     for (const auto& row : rows->second) values.push_back(row[index]);
   return values;
+}
+
+}  // namespace copterhealth::io
+
+#include <numbers>
+
+#include "copterhealth/io/px4_flight.hpp"
+
+namespace copterhealth::io {
+
+using evaluation::RecordedFlight;
+
+bool has_dataflash_magic(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  unsigned char head[3] = {};
+  in.read(reinterpret_cast<char*>(head), 3);
+  return in.gcount() == 3 && head[0] == kHead1 && head[1] == kHead2 && head[2] == kFmtType;
+}
+
+RecordedFlight read_dataflash_flight(const DataFlashLog& log, const std::string& compass) {
+  RecordedFlight flight;
+  flight.name = log.source_name();
+  constexpr double kDeg = std::numbers::pi / 180.0;
+  auto columns = [&](const std::string& name, const std::vector<std::string>& fields) {
+    std::optional<std::vector<std::vector<double>>> out(std::in_place);
+    for (const auto& f : fields) {
+      auto c = log.column(name, f);
+      if (!c || c->empty()) return std::optional<std::vector<std::vector<double>>>();
+      out->push_back(std::move(*c));
+    }
+    return out;
+  };
+  std::vector<std::string> missing;
+  if (auto imu = columns("IMU", {"TimeMS", "GyrX", "GyrY", "GyrZ", "AccX", "AccY", "AccZ"})) {
+    const auto& c = *imu;
+    for (std::size_t i = 0; i < c[0].size(); ++i)
+      flight.imu.push_back({c[0][i] * 1e-3, Vector3(c[4][i], c[5][i], c[6][i]), Vector3(c[1][i], c[2][i], c[3][i])});
+    flight.notes.push_back("IMU: IMU (first instance)");
+  } else {
+    missing.push_back("IMU");
+  }
+  if (auto gps = columns("GPS", {"Status", "T", "Lat", "Lng", "Alt", "Spd", "GCrs", "VZ"})) {
+    const auto& c = *gps;
+    std::optional<Vector3> origin;
+    for (std::size_t i = 0; i < c[0].size(); ++i) {
+      if (c[0][i] < 3) continue;
+      if (!origin) origin = Vector3(c[2][i], c[3][i], c[4][i]);
+      RecordedFlight::Gps s;
+      s.t = c[1][i] * 1e-3;
+      s.position = geodetic_to_ned(c[2][i], c[3][i], c[4][i], (*origin)[0], (*origin)[1], (*origin)[2]);
+      s.velocity = Vector3(c[5][i] * std::cos(c[6][i] * kDeg), c[5][i] * std::sin(c[6][i] * kDeg), c[7][i]);
+      s.velocity_valid = s.velocity.allFinite();
+      s.eph = s.epv = evaluation::kNaN;
+      flight.gps.push_back(s);
+    }
+    flight.notes.push_back("GPS: GPS (Status >= 3, board time T; velocity from Spd, GCrs, VZ); origin at the first 3D fix");
+  }
+  if (flight.gps.empty()) missing.push_back("GPS with a 3D fix");
+  if (auto baro = columns("BARO", {"TimeMS", "Alt"})) {
+    for (std::size_t i = 0; i < (*baro)[0].size(); ++i) flight.baro_altitude.push_back({(*baro)[0][i] * 1e-3, (*baro)[1][i]});
+    flight.notes.push_back("barometer: BARO.Alt");
+  } else {
+    missing.push_back("BARO");
+  }
+  if (auto mag = columns(compass, {"TimeMS", "MagX", "MagY", "MagZ"})) {
+    for (std::size_t i = 0; i < (*mag)[0].size(); ++i) {
+      const Vector3 field((*mag)[1][i] * 1e-3, (*mag)[2][i] * 1e-3, (*mag)[3][i] * 1e-3);
+      if (field.norm() > 0) flight.magnetometer.push_back({(*mag)[0][i] * 1e-3, field});
+    }
+    flight.notes.push_back("magnetometer: " + compass + " (mGauss, offsets applied by the autopilot)");
+  } else {
+    missing.push_back(compass);
+  }
+  if (!missing.empty()) {
+    std::string message = "cannot evaluate this log, missing:";
+    for (std::size_t i = 0; i < missing.size(); ++i) message += (i ? ", " : " ") + missing[i];
+    throw InputError(log.source_name(), 0, "", message);
+  }
+  if (auto att = columns("ATT", {"TimeMS", "Roll", "Pitch", "Yaw"}))
+    for (std::size_t i = 0; i < (*att)[0].size(); ++i)
+      flight.attitude.push_back({(*att)[0][i] * 1e-3, Vector3((*att)[1][i], (*att)[2][i], (*att)[3][i]) * kDeg});
+  if (auto ekf = columns("EKF1", {"TimeMS", "PN", "PE", "PD"})) {
+    for (std::size_t i = 0; i < (*ekf)[0].size(); ++i)
+      flight.autopilot_position.push_back({(*ekf)[0][i] * 1e-3, Vector3((*ekf)[1][i], (*ekf)[2][i], (*ekf)[3][i])});
+    // Align our frame with the EKF's at the first fix.
+    const double t = flight.gps.front().t;
+    auto it = std::lower_bound(flight.autopilot_position.begin(), flight.autopilot_position.end(), t,
+                               [](const RecordedFlight::Triple& s, double v) { return s.t < v; });
+    if (it != flight.autopilot_position.end()) {
+      const Vector3 offset = it->value - flight.gps.front().position;
+      for (auto& g : flight.gps) g.position += offset;
+      flight.notes.push_back("position aligned with EKF1 PN/PE/PD at the first fix");
+    }
+  }
+  // EKF4 logs normalised innovations, sqrt of the test ratios (AP_NavEKF getVariances).
+  if (auto ekf = columns("EKF4", {"TimeMS", "SV", "SP", "SH", "SMX", "SMY", "SMZ"})) {
+    for (std::size_t i = 0; i < (*ekf)[0].size(); ++i) {
+      RecordedFlight::AutopilotStatus s;
+      s.t = (*ekf)[0][i] * 1e-3;
+      s.vel_test_ratio = std::pow((*ekf)[1][i], 2);
+      s.pos_test_ratio = std::pow((*ekf)[2][i], 2);
+      s.hgt_test_ratio = std::pow((*ekf)[3][i], 2);
+      s.mag_test_ratio = std::pow(std::max({(*ekf)[4][i], (*ekf)[5][i], (*ekf)[6][i]}), 2);
+      flight.autopilot_status.push_back(s);
+    }
+    flight.notes.push_back("autopilot checks: EKF4 SV, SP, SH, max(SMX, SMY, SMZ), squared");
+  }
+  if (auto dec = log.parameters().find("COMPASS_DEC"); dec != log.parameters().end()) {
+    flight.declination = dec->second;  // radians in ArduPilot
+    flight.notes.push_back("declination: COMPASS_DEC = " + std::to_string(dec->second) + " rad");
+  }
+  flight.notes.push_back("setpoints: none mapped (reference: EKF1 position)");
+  auto by_time = [](auto& v) {
+    std::stable_sort(v.begin(), v.end(), [](const auto& a, const auto& b) { return a.t < b.t; });
+  };
+  by_time(flight.imu);
+  by_time(flight.gps);
+  by_time(flight.baro_altitude);
+  by_time(flight.magnetometer);
+  by_time(flight.attitude);
+  by_time(flight.autopilot_position);
+  by_time(flight.autopilot_status);
+  return flight;
 }
 
 }  // namespace copterhealth::io

@@ -88,3 +88,33 @@ TEST(DataFlash, CutFileIsReadUpToTheCutAndRandomBytesAreRefused) {
 
 }  // namespace
 }  // namespace copterhealth
+
+namespace copterhealth {
+namespace {
+
+double compass_fraction(const std::string& summary) {
+  const auto at = summary.find("\"compass\":", summary.find("time_fraction_recognised"));
+  return at == std::string::npos ? -1.0 : std::stod(summary.substr(at + 10));
+}
+
+TEST(EvaluateDataFlash, FaultyThirdCompassIsRecognisedAndTheFirstIsNot) {
+  REQUIRE_CRASH_LOG(path);
+  testing::TemporaryDirectory dir;
+  for (const std::string compass : {"MAG", "MAG3"}) {
+    const auto result = testing::run_cli("evaluate --input '" + path + "' --out '" + dir.file(compass) +
+                                         "' --no-figures --compass " + compass);
+    ASSERT_EQ(result.exit_code, 0) << result.output;
+  }
+  const double first = compass_fraction(testing::read_file(dir.file("MAG/summary.json")));
+  const double third = compass_fraction(testing::read_file(dir.file("MAG3/summary.json")));
+  EXPECT_GE(first, 0.0);
+  EXPECT_LT(first, 0.01);
+  EXPECT_GT(third, 0.05);
+  const auto missing = testing::run_cli("evaluate --input '" + path + "' --out '" + dir.file("x") +
+                                        "' --no-figures --compass MAG9");
+  EXPECT_EQ(missing.exit_code, kExitBadInput) << missing.output;
+  EXPECT_NE(missing.output.find("MAG9"), std::string::npos) << missing.output;
+}
+
+}  // namespace
+}  // namespace copterhealth
