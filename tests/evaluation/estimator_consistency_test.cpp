@@ -3,6 +3,7 @@
 //   averaged over independent runs stays within the chi-square bounds (Bar-Shalom, Li &
 //   Kirubarajan, "Estimation with Applications to Tracking and Navigation", section 5.4.2);
 // - every anomaly injected into the paper scenario raises the probability of its own status;
+// - probabilities and covariances stay valid over the whole paper scenario;
 // - the observation policies that score the full measurement space do not depend on units.
 #include <gtest/gtest.h>
 
@@ -11,6 +12,7 @@
 
 #include "copterhealth/core/angle.hpp"
 #include "copterhealth/io/scenario_file.hpp"
+#include "copterhealth/multicopter/estimator_observers.hpp"
 #include "copterhealth/multicopter/observers.hpp"
 #include "copterhealth/multicopter/simulator.hpp"
 
@@ -158,6 +160,41 @@ TEST(EstimatorResponse, EachAnomalyRaisesItsOwnStatusClassicImm) {
 TEST(EstimatorResponse, EachVisibleAnomalyRaisesItsOwnStatusWithThePapersFourModes) {
   expect_each_anomaly_raises_its_status("modified-imm", false);
   expect_each_anomaly_raises_its_status("classic-imm", false);
+}
+
+/// Symmetric (to rounding) and positive definite.
+bool symmetric_positive_definite(const StateCovariance& P) {
+  if ((P - P.transpose()).cwiseAbs().maxCoeff() > 1e-12 * P.cwiseAbs().maxCoeff()) return false;
+  return Eigen::LLT<StateCovariance>(P).info() == Eigen::Success;
+}
+
+// Over the whole paper scenario (16 000 steps, every anomaly of Table 5), for the classic and
+// the modified IMM with and without the stuck branch: the mode probabilities stay in [0, 1] and
+// sum to 1, every mode-matched covariance and the fused one stay symmetric positive definite.
+template <class Model>
+void expect_valid_over_paper_scenario(bool modified) {
+  const Scenario scenario = io::load_scenario(
+      "paper", {{"estimator.stuck_branch", Model::kModeCount > kHealthStatusCount ? "true" : "false"}});
+  ImmObserver<Model> observer(scenario, modified ? modified_imm_options(scenario) : classic_imm_options(scenario),
+                              "under test");
+  long bad_probabilities = 0, bad_covariances = 0;
+  simulate(scenario, 1, observer, [&](const StepRecord&, const Observer&) {
+    const auto& filter = observer.filter();
+    const auto& mu = filter.mode_probabilities();
+    if (std::abs(mu.sum() - 1.0) > 1e-9 || mu.minCoeff() < 0.0 || mu.maxCoeff() > 1.0) ++bad_probabilities;
+    for (int j = 0; j < Model::kModeCount; ++j)
+      if (!symmetric_positive_definite(filter.mode_covariance(j))) ++bad_covariances;
+    if (!symmetric_positive_definite(filter.covariance())) ++bad_covariances;
+  });
+  EXPECT_EQ(bad_probabilities, 0);
+  EXPECT_EQ(bad_covariances, 0);
+}
+
+TEST(EstimatorInvariants, ProbabilitiesAndCovariancesValidOverThePaperScenario) {
+  expect_valid_over_paper_scenario<ShsModel>(false);
+  expect_valid_over_paper_scenario<ShsModel>(true);
+  expect_valid_over_paper_scenario<StuckAwareShsModel>(false);
+  expect_valid_over_paper_scenario<StuckAwareShsModel>(true);
 }
 
 /// The status probabilities of every step of the first `duration` seconds of the paper

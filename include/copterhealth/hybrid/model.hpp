@@ -9,7 +9,7 @@
 //
 // Mode-specific measurement sets (paper eq. 9-10: mode q_2 "does not consider" the GPS
 // rows) are expressed on the full measurement vector: Observation::suspect marks the rows
-// that mode j distrusts, and the filter's ObservationPolicy (docs/observation-policies.md)
+// that mode j distrusts, and the filter's ObservationPolicy (docs/imm.md)
 // decides what that means for the update and for the likelihood. This keeps every
 // measurement the same size in every mode, so fixed-size types suffice and no cycle allocates.
 #pragma once

@@ -7,7 +7,7 @@
 namespace copterhealth::hybrid {
 
 /// How a mode treats the measurement rows it distrusts (Observation::suspect).
-/// See docs/observation-policies.md for the definitions and the measurements behind the default.
+/// See docs/imm.md ("Observation policies") for the definitions and docs/estimator-comparison.md for the measurements behind the default.
 enum class ObservationPolicy {
   drop,     // the paper's: suspect rows removed from the update and from the likelihood
   inflate,  // all rows used; suspect rows get R + V in the update and in the likelihood

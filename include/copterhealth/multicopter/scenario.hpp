@@ -43,7 +43,7 @@ struct HealthSettings {
 };
 
 /// The units in which the estimators see the measurement rows (the state stays in SI units).
-/// A check of unit dependence (docs/observation-policies.md), not a feature of the paper:
+/// A check of unit dependence (docs/estimator-comparison.md), not a feature of the paper:
 /// `centimetre_degree` expresses positions in cm, velocities in cm/s, angles in degrees and
 /// rates in degrees/s, scaling H, R, V and the readings alike.
 enum class MeasurementUnits { si, centimetre_degree };
