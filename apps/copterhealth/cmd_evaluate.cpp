@@ -3,15 +3,15 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <optional>
 
 #include "commands.hpp"
 #include "copterhealth/core/error.hpp"
-#include "copterhealth/evaluation/case_study.hpp"
+#include "copterhealth/evaluation/recorded_flight.hpp"
 #include "copterhealth/io/flight_csv.hpp"
 #include "copterhealth/io/recorded_flight_csv.hpp"
 #include "copterhealth/io/scenario_file.hpp"
 #include "copterhealth/io/text_file.hpp"
-#include "copterhealth/multicopter/observers.hpp"
 
 namespace copterhealth::cli {
 namespace {
@@ -26,9 +26,9 @@ struct EvaluateOptions {
 
 int evaluate(const EvaluateOptions& options) {
   const multicopter::Scenario scenario = io::load_scenario(options.scenario, overrides_of(options.sets));
-  auto observer = multicopter::make_observer(options.estimator, scenario);
-  if (!observer || options.estimator == "ideal")
-    throw InputError("", 0, "--estimator", "unknown estimator '" + options.estimator + "'");
+  // Refuses an unknown estimator before any file is touched.
+  std::optional<evaluation::RecordedFlightEstimator> estimator;
+  estimator.emplace(scenario, options.estimator, false);
   std::ifstream file;
   if (options.input != "-") {
     std::error_code error;
@@ -50,26 +50,14 @@ int evaluate(const EvaluateOptions& options) {
   std::ostream& out = streaming ? std::cout : flight_csv->stream();
   io::write_flight_header(out);
 
-  evaluation::FlightEvaluator evaluator(scenario, flight.has_truth());
+  if (flight.has_truth()) estimator.emplace(scenario, options.estimator, true);
   health::IntervalHealthAccumulator windows(scenario.health.window);
   std::vector<health::IntervalHealth> interval_health;
-  multicopter::EstimateSnapshot estimate;
   multicopter::StepRecord step;
-  bool first = true;
   while (flight.next(step)) {
-    if (first) {
-      // The first reading starts the filter, with P(0) = R (design.md "defaults").
-      multicopter::State start = step.y;
-      for (int i = 0; i < multicopter::kStateDim; ++i)
-        if (std::isnan(start[i])) start[i] = scenario.initial_state[i];
-      observer->reset(start, scenario.measurement_std.variances().asDiagonal().toDenseMatrix());
-      first = false;
-    }
-    observer->step({step.u, step.y, step.truth});
-    observer->snapshot(estimate);
-    const auto health = evaluator.add(step, estimate);
+    const auto health = estimator->add(step);
     if (auto window = windows.add(step.t, health.H)) interval_health.push_back(*window);
-    io::write_flight_row(out, step, estimate, health, flight.has_truth());
+    io::write_flight_row(out, step, estimator->estimate(), health, flight.has_truth());
     if (streaming) out.flush();
   }
   if (flight.rows_read() == 0) throw InputError(options.input, 2, "", "no data rows after the header");

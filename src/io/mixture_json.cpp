@@ -90,8 +90,11 @@ class Validator {
 }  // namespace
 
 MixtureInput parse_mixture_json(std::string_view text, const std::string& source) {
+  return mixture_from_json(parse_json_document(text, source), source);
+}
+
+MixtureInput mixture_from_json(const nlohmann::json& document, const std::string& source) {
   const Validator check(source);
-  const json document = parse_json_document(text, source);
   check.expect_keys(document, "", {"eps", "center", "components"}, {"region"});
 
   MixtureInput input;

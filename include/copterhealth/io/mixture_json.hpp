@@ -17,6 +17,8 @@
 #include <string_view>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "copterhealth/health/region_probability.hpp"
 
 namespace copterhealth::io {
@@ -30,6 +32,10 @@ struct MixtureInput {
 
 /// Parse and validate the text; `source` names it in messages.
 MixtureInput parse_mixture_json(std::string_view text, const std::string& source);
+
+/// Validate a document already parsed (or built in memory, as the Python bindings do), with the
+/// same checks and messages as parse_mixture_json.
+MixtureInput mixture_from_json(const nlohmann::json& document, const std::string& source);
 
 /// Read and validate a file; "-" reads standard input.
 MixtureInput read_mixture_json(const std::string& path);
