@@ -10,6 +10,7 @@ endif()
 
 option(COPTERHEALTH_BUILD_TESTS "Build the unit tests" ON)
 option(COPTERHEALTH_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+option(COPTERHEALTH_BUILD_PYTHON "Build the Python module when pybind11 and Python 3 are found" ON)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(CLI11 REQUIRED)
@@ -46,6 +47,30 @@ target_link_libraries(copterhealth_cli PRIVATE copterhealth CLI11::CLI11 nlohman
 target_compile_options(copterhealth_cli PRIVATE -Wall -Wextra -Wpedantic)
 target_compile_definitions(copterhealth_cli PRIVATE
   COPTERHEALTH_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+
+# The Python module, for the Python that scripts/find-python.sh finds (the one with NumPy that
+# the tests use) unless -DPython_EXECUTABLE=... names another.
+if(COPTERHEALTH_BUILD_PYTHON)
+  if(NOT Python_EXECUTABLE)
+    execute_process(COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/find-python.sh
+      OUTPUT_VARIABLE found_python OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET RESULT_VARIABLE found_python_rc)
+    if(found_python_rc EQUAL 0)
+      execute_process(COMMAND ${found_python} -c "import sys; print(sys.executable)"
+        OUTPUT_VARIABLE found_python OUTPUT_STRIP_TRAILING_WHITESPACE)
+      set(Python_EXECUTABLE ${found_python} CACHE FILEPATH "Python for the module and the tests")
+    endif()
+  endif()
+  find_package(Python 3 COMPONENTS Interpreter Development.Module)
+  if(Python_FOUND)
+    find_package(pybind11 2.6 CONFIG)
+  endif()
+  if(Python_FOUND AND pybind11_FOUND)
+    message(STATUS "copterhealth: Python module for ${Python_EXECUTABLE} (pybind11 ${pybind11_VERSION})")
+    add_subdirectory(python/bindings)
+  else()
+    message(STATUS "copterhealth: Python module not built (needs python3-dev and pybind11-dev)")
+  endif()
+endif()
 
 if(COPTERHEALTH_BUILD_TESTS)
   enable_testing()

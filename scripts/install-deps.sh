@@ -6,7 +6,7 @@ packages=(
   cmake g++ make pkg-config
   libeigen3-dev libcli11-dev nlohmann-json3-dev libyaml-cpp-dev
   libgtest-dev libbenchmark-dev libboost-dev
-  python3 python3-matplotlib python3-numpy python3-pytest
+  python3 python3-matplotlib python3-numpy python3-pytest python3-dev pybind11-dev
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -1,0 +1,556 @@
+// The Python module `copterhealth` (docs/python.md): NumPy arrays in and out. Like the CLI it
+// only wires library pieces (scenario loading, the simulator, the recorded-flight estimator, the
+// mixture validation and health degree, the ULog reader); errors are the library's, with the
+// CLI's messages: InputError -> copterhealth.InputError (a ValueError), NumericalError ->
+// copterhealth.NumericalError (a RuntimeError).
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "copterhealth/core/error.hpp"
+#include "copterhealth/evaluation/recorded_flight.hpp"
+#include "copterhealth/health/region_probability.hpp"
+#include "copterhealth/io/mixture_json.hpp"
+#include "copterhealth/io/recorded_flight_csv.hpp"
+#include "copterhealth/io/scenario_file.hpp"
+#include "copterhealth/io/ulog.hpp"
+#include "copterhealth/multicopter/observers.hpp"
+#include "copterhealth/multicopter/simulator.hpp"
+
+namespace py = pybind11;
+
+namespace copterhealth::python {
+namespace {
+
+using multicopter::kHealthStatusCount;
+using multicopter::kInputDim;
+using multicopter::kStateDim;
+using DoubleArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
+
+/// A str or an os.PathLike as text.
+std::string path_text(const py::handle& value) {
+  if (py::isinstance<py::str>(value)) return value.cast<std::string>();
+  return py::module_::import("os").attr("fspath")(value).cast<std::string>();
+}
+
+/// Overrides as a mapping {"estimator.policy": "drop", "health.eps": 0.2} (values that are not
+/// text are written as YAML: Python's str(), booleans as true/false) or as "KEY=VALUE" strings.
+std::vector<io::ScenarioOverride> overrides_of(const py::object& overrides) {
+  std::vector<io::ScenarioOverride> result;
+  if (overrides.is_none()) return result;
+  if (py::isinstance<py::dict>(overrides)) {
+    for (const auto& [key, value] : overrides.cast<py::dict>()) {
+      std::string text;
+      if (py::isinstance<py::str>(value)) text = value.cast<std::string>();
+      else if (py::isinstance<py::bool_>(value)) text = value.cast<bool>() ? "true" : "false";
+      else text = py::str(value).cast<std::string>();
+      result.push_back({py::str(key).cast<std::string>(), text});
+    }
+    return result;
+  }
+  for (const auto& item : overrides) result.push_back(io::parse_override(py::str(item).cast<std::string>(), "overrides"));
+  return result;
+}
+
+multicopter::Scenario load_scenario(const py::object& scenario, const py::object& overrides) {
+  return io::load_scenario(path_text(scenario), overrides_of(overrides));
+}
+
+/// A C-contiguous float64 array of rows x columns from `values` (copied).
+py::array_t<double> matrix_array(const std::vector<double>& values, std::size_t columns) {
+  const std::size_t rows = columns == 0 ? 0 : values.size() / columns;
+  py::array_t<double> out({rows, columns});
+  if (!values.empty()) std::memcpy(out.mutable_data(), values.data(), values.size() * sizeof(double));
+  return out;
+}
+template <class T>
+py::array_t<T> vector_array(const std::vector<T>& values) {
+  py::array_t<T> out(values.size());
+  if (!values.empty()) std::memcpy(out.mutable_data(), values.data(), values.size() * sizeof(T));
+  return out;
+}
+
+std::string shape_text(const py::array& array) {
+  std::string text = "(";
+  for (py::ssize_t i = 0; i < array.ndim(); ++i) text += (i ? ", " : "") + std::to_string(array.shape(i));
+  return text + (array.ndim() == 1 ? ",)" : ")");
+}
+
+// ---------------------------------------------------------------------------------------------
+// simulate
+
+py::dict simulate(const py::object& scenario_name, std::optional<std::uint64_t> seed, const std::string& observer_name,
+                  const py::object& overrides) {
+  const multicopter::Scenario scenario = load_scenario(scenario_name, overrides);
+  auto observer = multicopter::make_observer(observer_name, scenario);
+  if (!observer) throw InputError("", 0, "--observer", "unknown observer '" + observer_name + "'");
+  std::vector<double> t, x_true, u, y, pM;
+  std::vector<std::int64_t> mode_true;
+  const auto steps = static_cast<std::size_t>(std::max(0L, scenario.step_count()));
+  t.reserve(steps);
+  x_true.reserve(steps * kStateDim);
+  u.reserve(steps * kInputDim);
+  y.reserve(steps * kStateDim);
+  pM.reserve(steps * 3);
+  mode_true.reserve(steps);
+  {
+    py::gil_scoped_release release;
+    multicopter::simulate(scenario, seed.value_or(scenario.seed), *observer,
+                          [&](const multicopter::StepRecord& step, const multicopter::Observer&) {
+                            t.push_back(step.t);
+                            x_true.insert(x_true.end(), step.truth.data(), step.truth.data() + kStateDim);
+                            u.insert(u.end(), step.u.data(), step.u.data() + kInputDim);
+                            y.insert(y.end(), step.y.data(), step.y.data() + kStateDim);
+                            pM.insert(pM.end(), step.mission->position.data(), step.mission->position.data() + 3);
+                            mode_true.push_back(static_cast<std::int64_t>(step.mode_true));
+                          });
+  }
+  py::dict out;
+  out["t"] = vector_array(t);
+  out["x_true"] = matrix_array(x_true, kStateDim);
+  out["u"] = matrix_array(u, kInputDim);
+  out["y"] = matrix_array(y, kStateDim);
+  out["mode_true"] = vector_array(mode_true);
+  out["pM"] = matrix_array(pM, 3);
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------------
+// evaluate
+
+/// The estimator's outputs, step by step.
+struct EvaluationColumns {
+  std::vector<double> t, x_est, mu, H, H_threshold;
+  std::vector<std::int64_t> mode_id;
+
+  void add(const multicopter::StepRecord& step, const multicopter::EstimateSnapshot& estimate,
+           const evaluation::HealthOfStep& health) {
+    t.push_back(step.t);
+    x_est.insert(x_est.end(), estimate.mean.data(), estimate.mean.data() + kStateDim);
+    for (int j = 0; j < kHealthStatusCount; ++j)
+      mu.push_back(estimate.has_status_probabilities ? estimate.status_probabilities[j] : std::nan(""));
+    mode_id.push_back(estimate.has_status_probabilities ? estimate.recognised_status : -1);
+    H.push_back(health.H);
+    H_threshold.push_back(health.H_threshold);
+  }
+  py::dict to_dict() const {
+    py::dict out;
+    out["t"] = vector_array(t);
+    out["x_est"] = matrix_array(x_est, kStateDim);
+    out["mu"] = matrix_array(mu, kHealthStatusCount);
+    out["mode_id"] = vector_array(mode_id);
+    out["H"] = vector_array(H);
+    out["H_threshold"] = vector_array(H_threshold);
+    return out;
+  }
+};
+
+/// The checks of a recorded step that RecordedFlightCsv makes for a CSV row, for arrays:
+/// `source` and `row` (0-based) name the place in messages, e.g. "data: u[17]: ...".
+struct StepChecks {
+  std::string source;
+  double last_t = -1e300;
+
+  [[noreturn]] void fail(const std::string& key, std::optional<std::size_t> row, const std::string& message) const {
+    throw InputError(source, 0, row ? key + "[" + std::to_string(*row) + "]" : key, message);
+  }
+  void time(double t, const std::string& key, std::optional<std::size_t> row) {
+    if (std::isnan(t)) fail(key, row, "time is missing");
+    if (!(t > last_t)) fail(key, row, "time does not increase (previous row: " + std::to_string(last_t) + ")");
+    last_t = t;
+  }
+  void input(const multicopter::Input& u, const std::string& key, std::optional<std::size_t> row) const {
+    for (int i = 0; i < kInputDim; ++i)
+      if (std::isnan(u[i])) fail(key, row, "the applied input is missing (the model needs it every step)");
+  }
+};
+
+/// An array of `rows` x `columns` (columns 0: a vector of `rows`), or InputError naming the key.
+DoubleArray required_array(const py::dict& data, const std::string& source, const char* key, py::ssize_t rows,
+                           py::ssize_t columns) {
+  if (!data.contains(key)) throw InputError(source, 0, key, "missing");
+  const DoubleArray array = DoubleArray::ensure(data[key]);  // empty (error cleared) if not convertible
+  if (!array) throw InputError(source, 0, key, "expected an array of numbers");
+  const bool ok = columns == 0 ? array.ndim() == 1 && (rows < 0 || array.shape(0) == rows)
+                               : array.ndim() == 2 && (rows < 0 || array.shape(0) == rows) && array.shape(1) == columns;
+  if (!ok) {
+    const std::string n = rows < 0 ? "N" : std::to_string(rows);
+    throw InputError(source, 0, key,
+                     "expected shape " + (columns == 0 ? "(" + n + ",)" : "(" + n + ", " + std::to_string(columns) + ")") +
+                         ", got " + shape_text(array));
+  }
+  return array;
+}
+
+py::dict evaluate_arrays(const py::dict& data, evaluation::RecordedFlightEstimator* estimator,
+                         const multicopter::Scenario& scenario, const std::string& estimator_name) {
+  const std::string source = "data";
+  const DoubleArray t = required_array(data, source, "t", -1, 0);
+  const py::ssize_t n = t.shape(0);
+  if (n == 0) throw InputError(source, 0, "t", "no steps");
+  const DoubleArray u = required_array(data, source, "u", n, kInputDim);
+  const DoubleArray y = required_array(data, source, "y", n, kStateDim);
+  const bool with_truth = data.contains("mode_true") && data.contains("x_true");
+  std::optional<DoubleArray> mode_true, x_true, pM, k;  // (a default array_t is an empty array, not none)
+  if (with_truth) {
+    mode_true = required_array(data, source, "mode_true", n, 0);
+    x_true = required_array(data, source, "x_true", n, kStateDim);
+  }
+  if (data.contains("pM")) pM = required_array(data, source, "pM", n, 3);
+  if (data.contains("k")) k = required_array(data, source, "k", n, 0);
+
+  std::optional<evaluation::RecordedFlightEstimator> with_truth_estimator;
+  if (with_truth) estimator = &with_truth_estimator.emplace(scenario, estimator_name, true);
+  EvaluationColumns columns;
+  StepChecks check{source};
+  {
+  py::gil_scoped_release release;  // the arrays are held by this frame; no Python object is touched here
+  multicopter::StepRecord step;
+  multicopter::MissionPoint mission;
+  for (py::ssize_t r = 0; r < n; ++r) {
+    const auto row = static_cast<std::size_t>(r);
+    step.t = t.data()[r];
+    check.time(step.t, "t", row);
+    step.k = r + 1;
+    if (k) {
+      const double value = k->data()[r];
+      if (std::isnan(value) || value != std::floor(value)) check.fail("k", row, "expected an integer step index");
+      step.k = static_cast<long>(value);
+    }
+    step.u = Eigen::Map<const multicopter::Input>(u.data() + r * kInputDim);
+    check.input(step.u, "u", row);
+    step.y = Eigen::Map<const multicopter::State>(y.data() + r * kStateDim);
+    step.anomaly = nullptr;
+    step.mode_true = multicopter::HealthStatus::healthy;
+    if (with_truth) {
+      const double mode = mode_true->data()[r];
+      if (!(mode == 1 || mode == 2 || mode == 3 || mode == 4)) check.fail("mode_true", row, "expected 1, 2, 3 or 4");
+      step.mode_true = static_cast<multicopter::HealthStatus>(static_cast<int>(mode));
+      step.truth = Eigen::Map<const multicopter::State>(x_true->data() + r * kStateDim);
+      if (step.truth.hasNaN()) check.fail("x_true", row, "the true state is missing");
+    } else {
+      step.truth.setConstant(std::nan(""));
+    }
+    mission = scenario.mission_at(step.t);
+    if (pM) {
+      mission.position = Eigen::Map<const Vector3>(pM->data() + r * 3);
+      if (mission.position.hasNaN()) check.fail("pM", row, "the mission point is missing");
+    }
+    step.mission = &mission;
+    const auto health = estimator->add(step);
+    columns.add(step, estimator->estimate(), health);
+  }
+  }
+  return columns.to_dict();
+}
+
+bool looks_like_ulog(const std::string& path) {
+  static constexpr char kMagic[] = {'\x55', '\x4c', '\x6f', '\x67', '\x01', '\x12', '\x35'};
+  if (std::filesystem::path(path).extension() == ".ulg") return true;
+  std::ifstream file(path, std::ios::binary);
+  char head[sizeof kMagic] = {};
+  return file.read(head, sizeof head) && std::memcmp(head, kMagic, sizeof kMagic) == 0;
+}
+
+py::dict evaluate_csv(const std::string& path, evaluation::RecordedFlightEstimator* estimator,
+                      const multicopter::Scenario& scenario, const std::string& estimator_name) {
+  std::error_code error;
+  if (!std::filesystem::is_regular_file(path, error)) throw InputError(path, 0, "--input", "no such file");
+  if (looks_like_ulog(path)) {
+    PyErr_SetString(PyExc_NotImplementedError,
+                    (path + ": evaluating a ULog flight log is not in the library yet (issue 7); read it with "
+                            "copterhealth.read_ulog() or pass simulate's CSV or a dict of arrays")
+                        .c_str());
+    throw py::error_already_set();
+  }
+  std::ifstream file(path, std::ios::binary);
+  if (!file) throw InputError(path, 0, "--input", "cannot open file for reading");
+  EvaluationColumns columns;
+  {
+  py::gil_scoped_release release;
+  io::RecordedFlightCsv flight(file, path, scenario);
+  std::optional<evaluation::RecordedFlightEstimator> with_truth_estimator;
+  if (flight.has_truth()) estimator = &with_truth_estimator.emplace(scenario, estimator_name, true);
+  multicopter::StepRecord step;
+  while (flight.next(step)) {
+    const auto health = estimator->add(step);
+    columns.add(step, estimator->estimate(), health);
+  }
+  if (flight.rows_read() == 0) throw InputError(path, 2, "", "no data rows after the header");
+  }
+  return columns.to_dict();
+}
+
+py::dict evaluate(const py::object& data, const std::string& estimator_name, const py::object& scenario_name,
+                  const py::object& overrides) {
+  const multicopter::Scenario scenario = load_scenario(scenario_name, overrides);
+  // Built first, as the CLI does, so an unknown estimator is refused before the data are read.
+  evaluation::RecordedFlightEstimator estimator(scenario, estimator_name, false);
+  if (py::isinstance<py::dict>(data)) return evaluate_arrays(data.cast<py::dict>(), &estimator, scenario, estimator_name);
+  return evaluate_csv(path_text(data), &estimator, scenario, estimator_name);
+}
+
+// ---------------------------------------------------------------------------------------------
+// The step-by-step estimator
+
+class Estimator {
+ public:
+  Estimator(const std::string& estimator, const py::object& scenario, const py::object& overrides)
+      : name_(estimator), estimator_(load_scenario(scenario, overrides), estimator, false) {}
+
+  py::array_t<double> step(const py::object& u_in, const py::object& y_in, std::optional<double> t,
+                           const py::object& pM_in) {
+    const std::string source = "Estimator.step";
+    multicopter::StepRecord step;
+    step.k = estimator_.steps() + 1;
+    step.t = t.value_or(estimator_.scenario().time_of_step(step.k));
+    StepChecks check{source, last_t_};
+    check.time(step.t, "t", std::nullopt);
+    step.u = vector_of<kInputDim>(u_in, source, "u");
+    check.input(step.u, "u", std::nullopt);
+    step.y = vector_of<kStateDim>(y_in, source, "y");
+    step.truth.setConstant(std::nan(""));
+    mission_ = estimator_.scenario().mission_at(step.t);
+    if (!pM_in.is_none()) {
+      mission_.position = vector_of<3>(pM_in, source, "pM");
+      if (mission_.position.hasNaN()) check.fail("pM", std::nullopt, "the mission point is missing");
+    }
+    step.mission = &mission_;
+    health_ = estimator_.add(step);
+    last_t_ = step.t;
+    return x();
+  }
+
+  py::array_t<double> x() const { return copy(estimator_.estimate().mean); }
+  py::array_t<double> P() const {
+    py::array_t<double> out({kStateDim, kStateDim});
+    Eigen::Map<Eigen::Matrix<double, kStateDim, kStateDim, Eigen::RowMajor>>(out.mutable_data()) =
+        estimator_.estimate().covariance;
+    return out;
+  }
+  py::array_t<double> mu() const {
+    const auto& estimate = estimator_.estimate();
+    Vector<kHealthStatusCount> mu = estimate.status_probabilities;
+    if (!estimate.has_status_probabilities || estimator_.steps() == 0) mu.setConstant(std::nan(""));
+    return copy(mu);
+  }
+  int mode_id() const {
+    const auto& estimate = estimator_.estimate();
+    return estimate.has_status_probabilities && estimator_.steps() > 0 ? estimate.recognised_status : -1;
+  }
+  double H() const { return health_.H; }
+  double H_threshold() const { return health_.H_threshold; }
+  long k() const { return estimator_.steps(); }
+  double t() const { return estimator_.steps() > 0 ? last_t_ : std::nan(""); }
+  const std::string& name() const { return name_; }
+
+ private:
+  template <int N>
+  static Vector<N> vector_of(const py::object& value, const std::string& source, const char* key) {
+    const DoubleArray array = DoubleArray::ensure(value);
+    if (!array) throw InputError(source, 0, key, "expected an array of numbers");
+    if (array.ndim() != 1 || array.shape(0) != N)
+      throw InputError(source, 0, key, "expected shape (" + std::to_string(N) + ",), got " + shape_text(array));
+    return Eigen::Map<const Vector<N>>(array.data());
+  }
+  template <int N>
+  static py::array_t<double> copy(const Vector<N>& v) {
+    py::array_t<double> out(N);
+    std::memcpy(out.mutable_data(), v.data(), N * sizeof(double));
+    return out;
+  }
+
+  std::string name_;
+  evaluation::RecordedFlightEstimator estimator_;
+  multicopter::MissionPoint mission_;
+  evaluation::HealthOfStep health_{std::nan(""), std::nan("")};
+  double last_t_ = -1e300;
+};
+
+// ---------------------------------------------------------------------------------------------
+// health_degree
+
+double health_degree(const py::object& weights_in, const py::object& means_in, const py::object& covs_in,
+                     const py::object& center_in, double eps, const std::string& region) {
+  const std::string source = "health_degree";
+  const auto as_array = [&](const py::object& value, const char* key) {
+    DoubleArray array = DoubleArray::ensure(value);
+    if (!array) throw InputError(source, 0, key, "expected an array of numbers");
+    return array;
+  };
+  const DoubleArray weights = as_array(weights_in, "weights"), means = as_array(means_in, "means"),
+                    covs = as_array(covs_in, "covs"), center = as_array(center_in, "center");
+  if (weights.ndim() != 1) throw InputError(source, 0, "weights", "expected shape (J,), got " + shape_text(weights));
+  const py::ssize_t J = weights.shape(0);
+  const std::string j = std::to_string(J);
+  if (means.ndim() != 2 || means.shape(0) != J || means.shape(1) != 3)
+    throw InputError(source, 0, "means", "expected shape (" + j + ", 3), got " + shape_text(means));
+  if (covs.ndim() != 3 || covs.shape(0) != J || covs.shape(1) != 3 || covs.shape(2) != 3)
+    throw InputError(source, 0, "covs", "expected shape (" + j + ", 3, 3), got " + shape_text(covs));
+  if (center.ndim() != 1 || center.shape(0) != 3)
+    throw InputError(source, 0, "center", "expected shape (3,), got " + shape_text(center));
+
+  // The same document the CLI reads from mixture.json, validated by the same code.
+  nlohmann::json document;
+  document["region"] = region;
+  document["eps"] = eps;
+  document["center"] = {center.data()[0], center.data()[1], center.data()[2]};
+  document["components"] = nlohmann::json::array();
+  for (py::ssize_t c = 0; c < J; ++c) {
+    nlohmann::json cov = nlohmann::json::array();
+    for (int r = 0; r < 3; ++r) {
+      const double* row = covs.data() + c * 9 + r * 3;
+      cov.push_back({row[0], row[1], row[2]});
+    }
+    const double* mean = means.data() + c * 3;
+    document["components"].push_back({{"weight", weights.data()[c]}, {"mean", {mean[0], mean[1], mean[2]}}, {"cov", cov}});
+  }
+  const io::MixtureInput input = io::mixture_from_json(document, source);
+  return health::mixture_probability(input.region, input.components, input.center, input.eps);
+}
+
+// ---------------------------------------------------------------------------------------------
+// read_ulog
+
+const char* numpy_format(io::ULogType type) {
+  switch (type) {
+    case io::ULogType::Int8: return "i1";
+    case io::ULogType::UInt8: return "u1";
+    case io::ULogType::Int16: return "<i2";
+    case io::ULogType::UInt16: return "<u2";
+    case io::ULogType::Int32: return "<i4";
+    case io::ULogType::UInt32: return "<u4";
+    case io::ULogType::Int64: return "<i8";
+    case io::ULogType::UInt64: return "<u8";
+    case io::ULogType::Float: return "<f4";
+    case io::ULogType::Double: return "<f8";
+    case io::ULogType::Bool: return "?";
+    case io::ULogType::Char: return "u1";  // the byte's code
+    case io::ULogType::Nested: break;
+  }
+  return "<f8";
+}
+
+py::dict read_ulog(const py::object& path_in) {
+  const std::string path = path_text(path_in);
+  std::optional<io::ULog> log;
+  {
+    py::gil_scoped_release release;
+    log.emplace(io::ULog::read(path));
+  }
+  py::module_ numpy = py::module_::import("numpy");
+  py::dict out;
+  for (const auto& listed : log->subscriptions()) {
+    // A topic and instance subscribed twice keeps the last subscription's data (ULog::subscription).
+    const io::ULogSubscription* subscription = log->subscription(listed.topic, listed.instance);
+    if (subscription != &listed || !subscription->problem.empty()) continue;
+    const std::string key =
+        listed.instance == 0 ? listed.topic : listed.topic + "[" + std::to_string(listed.instance) + "]";
+    const auto fields = log->flattened_fields(listed.topic, listed.instance);
+    const auto* timestamps = log->timestamps(listed.topic, listed.instance);
+    const std::size_t samples = timestamps != nullptr ? timestamps->size() : 0;
+    py::list descr;
+    for (const auto& field : fields) descr.append(py::make_tuple(field.name, numpy_format(field.type)));
+    py::object array = numpy.attr("zeros")(samples, numpy.attr("dtype")(descr));
+    for (const auto& field : fields) {
+      if (field.name == "timestamp" && timestamps != nullptr) {
+        array.attr("__setitem__")(field.name, vector_array(*timestamps));  // exact, not through double
+        continue;
+      }
+      const auto series = log->series(listed.topic, listed.instance, field.name);
+      if (series) array.attr("__setitem__")(field.name, vector_array(series->values));
+    }
+    out[py::str(key)] = array;
+  }
+  return out;
+}
+
+}  // namespace
+}  // namespace copterhealth::python
+
+PYBIND11_MODULE(copterhealth, m) {
+  using namespace copterhealth;
+  using namespace copterhealth::python;
+  m.doc() =
+      "copterhealth: health evaluation of multicopters modelled as stochastic hybrid systems "
+      "(Zhao, Quan, Cai 2017). See docs/python.md.";
+  m.attr("__version__") = COPTERHEALTH_VERSION;
+
+  static py::exception<InputError> input_error(m, "InputError", PyExc_ValueError);
+  static py::exception<NumericalError> numerical_error(m, "NumericalError", PyExc_RuntimeError);
+  py::register_exception_translator([](std::exception_ptr p) {
+    try {
+      if (p) std::rethrow_exception(p);
+    } catch (const InputError& e) {
+      input_error(e.what());
+    } catch (const NumericalError& e) {
+      numerical_error(e.what());
+    }
+  });
+
+  m.def("simulate", &simulate, py::arg("scenario") = "paper", py::arg("seed") = py::none(),
+        py::arg("observer") = "ideal", py::arg("overrides") = py::none(),
+        R"(Fly one closed loop, as `copterhealth simulate`.
+
+scenario: a built-in scenario name ("paper", "marginal", "ramp") or a YAML file path.
+seed: the random seed (default: the scenario's). observer: the observer in the loop (ideal,
+measured, ekf, classic-imm, modified-imm). overrides: scenario keys to change, like the CLI's
+--set: {"estimator.policy": "drop"} or ["estimator.policy=drop"].
+Returns a dict of NumPy arrays over the N steps: t (N,), x_true (N,12), u (N,4),
+y (N,12; NaN: no reading), mode_true (N,; 1..4), pM (N,3).)");
+
+  m.def("evaluate", &evaluate, py::arg("data"), py::arg("estimator") = "modified-imm", py::arg("scenario") = "paper",
+        py::arg("overrides") = py::none(),
+        R"(Run an estimator on a recorded flight, as `copterhealth evaluate`.
+
+data: a dict with t (N,), u (N,4), y (N,12) and optionally mode_true and x_true (the truth),
+pM (N,3) and k (N,) -- simulate()'s output is one -- or the path of a CSV in simulate's format.
+estimator: ekf, classic-imm, modified-imm (or measured). scenario, overrides: as for simulate;
+the scenario gives the model, the health settings and (without pM) the mission.
+Returns a dict: t (N,), x_est (N,12), mu (N,4; NaN for an estimator without health statuses),
+mode_id (N,; 0 none recognised, 1..4, -1 for an estimator without health statuses), H (N,),
+H_threshold (N,).)");
+
+  m.def("health_degree", &health_degree, py::arg("weights"), py::arg("means"), py::arg("covs"), py::arg("center"),
+        py::arg("eps"), py::arg("region") = "ball",
+        R"(The health degree of eq. (13)-(14), as `copterhealth health-degree`: the probability that
+the Gaussian mixture sum_j weights[j] N(means[j], covs[j]) lies within eps of center (region
+"ball") or in the box |p_i - center_i| <= eps ("box"). weights (J,), means (J,3), covs (J,3,3),
+center (3,). Validated like mixture.json (messages name components[j].cov etc.).)");
+
+  m.def("read_ulog", &read_ulog, py::arg("path"),
+        R"(Read a PX4 ULog file: a dict from topic name to a NumPy structured array with one record per
+sample and the flattened fields of the topic (timestamp in microseconds first, as logged). A
+topic's instance n > 0 is keyed "topic[n]". Topics whose format cannot be decoded are left out.
+Integer fields wider than 53 bits other than the timestamp are exact only up to 2**53.)");
+
+  py::class_<Estimator>(m, "Estimator", R"(An estimator for online use, one step at a time, with the same
+start and results as evaluate(): the first step's readings start the filter.)")
+      .def(py::init<const std::string&, const py::object&, const py::object&>(),
+           py::arg("estimator") = "modified-imm", py::arg("scenario") = "paper", py::arg("overrides") = py::none())
+      .def("step", &Estimator::step, py::arg("u"), py::arg("y"), py::arg("t") = py::none(),
+           py::arg("pM") = py::none(),
+           R"(One step: u (4,) applied input, y (12,) readings (NaN: none); t [s] (default k T) and
+pM (3,) the mission point (default the scenario's). Returns the state estimate x (12,).)")
+      .def_property_readonly("x", &Estimator::x, "state estimate after the last step (12,)")
+      .def_property_readonly("P", &Estimator::P, "its covariance (12,12)")
+      .def_property_readonly("mu", &Estimator::mu, "probabilities of the health statuses q1..q4 (4,); NaN without")
+      .def_property_readonly("mode_id", &Estimator::mode_id, "recognised status 1..4, 0 none, -1 for an estimator without statuses")
+      .def_property_readonly("H", &Estimator::H, "health degree of the last step")
+      .def_property_readonly("H_threshold", &Estimator::H_threshold, "the 0/1 rule of the last step")
+      .def_property_readonly("k", &Estimator::k, "steps taken")
+      .def_property_readonly("t", &Estimator::t, "time of the last step [s]")
+      .def_property_readonly("name", &Estimator::name);
+}
