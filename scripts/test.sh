@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
-# Set-up command 2 of README.md: install dependencies, build everything, run every test:
-# the C++ suite through CTest, then the Python tests with pytest.
+# Set-up command 2 of README.md: install dependencies, build everything (the Python module too,
+# for the Python that scripts/find-python.sh finds), run every test: the C++ suite and the
+# installed-package test through CTest, then the Python tests with pytest.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
-cmake -S . -B build -DCMAKE_BUILD_TYPE=Release
+python=$(bash scripts/find-python.sh)
+python=$("$python" -c 'import sys; print(sys.executable)')
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DPython_EXECUTABLE="$python"
 cmake --build build -j"$(nproc)"
 ctest --test-dir build --output-on-failure -j"$(nproc)"
-python=$(bash scripts/find-python.sh)
-"$python" -m pytest -q -p no:cacheprovider tests/python
+COPTERHEALTH_BUILD_DIR="$PWD/build" "$python" -m pytest -q -p no:cacheprovider tests/python
