@@ -48,6 +48,28 @@ target_compile_options(copterhealth_cli PRIVATE -Wall -Wextra -Wpedantic)
 target_compile_definitions(copterhealth_cli PRIVATE
   COPTERHEALTH_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 
+# Installation: headers, the library with an exported copterhealth::copterhealth target and
+# copterhealthConfig.cmake (find_package(copterhealth)), the CLI and the report script it runs.
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+set(COPTERHEALTH_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/copterhealth)
+install(TARGETS copterhealth EXPORT copterhealthTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(TARGETS copterhealth_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY include/copterhealth DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(FILES python/report/make_report.py DESTINATION ${CMAKE_INSTALL_DATADIR}/copterhealth)
+install(EXPORT copterhealthTargets NAMESPACE copterhealth:: DESTINATION ${COPTERHEALTH_CMAKE_DIR})
+configure_package_config_file(cmake/copterhealthConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/copterhealthConfig.cmake
+  INSTALL_DESTINATION ${COPTERHEALTH_CMAKE_DIR}
+  PATH_VARS CMAKE_INSTALL_BINDIR)
+# 0.x: a minor version may change the interface.
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/copterhealthConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/copterhealthConfig.cmake
+  ${CMAKE_CURRENT_BINARY_DIR}/copterhealthConfigVersion.cmake DESTINATION ${COPTERHEALTH_CMAKE_DIR})
+
 # The Python module, for the Python that scripts/find-python.sh finds (the one with NumPy that
 # the tests use) unless -DPython_EXECUTABLE=... names another.
 if(COPTERHEALTH_BUILD_PYTHON)

@@ -14,3 +14,9 @@ target_compile_definitions(copterhealth_tests PRIVATE
 add_dependencies(copterhealth_tests copterhealth_cli)
 include(GoogleTest)
 gtest_discover_tests(copterhealth_tests DISCOVERY_TIMEOUT 60)
+
+# The installed package: install to a scratch prefix, build tests/consumer against it.
+add_test(NAME InstalledPackage.ConsumerProjectBuildsAndRuns
+  COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/consumer
+    -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
+set_tests_properties(InstalledPackage.ConsumerProjectBuildsAndRuns PROPERTIES TIMEOUT 600)

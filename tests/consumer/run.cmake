@@ -1,0 +1,32 @@
+# The consumer test: install the build to a fresh prefix, configure and build tests/consumer
+# against it with find_package(copterhealth), run it and the installed CLI.
+#   cmake -DBUILD_DIR=<build> -DSOURCE_DIR=<tests/consumer> -DWORK_DIR=<scratch> -P run.cmake
+cmake_minimum_required(VERSION 3.20)
+file(REMOVE_RECURSE ${WORK_DIR})
+set(prefix ${WORK_DIR}/prefix)
+execute_process(COMMAND ${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${prefix}
+  OUTPUT_QUIET COMMAND_ERROR_IS_FATAL ANY)
+execute_process(COMMAND ${CMAKE_COMMAND} -S ${SOURCE_DIR} -B ${WORK_DIR}/build -DCMAKE_BUILD_TYPE=Release
+  -DCMAKE_PREFIX_PATH=${prefix} -DCMAKE_FIND_USE_PACKAGE_REGISTRY=OFF
+  OUTPUT_QUIET COMMAND_ERROR_IS_FATAL ANY)
+execute_process(COMMAND ${CMAKE_COMMAND} --build ${WORK_DIR}/build COMMAND_ERROR_IS_FATAL ANY)
+execute_process(COMMAND ${WORK_DIR}/build/consumer COMMAND_ERROR_IS_FATAL ANY)
+# The CLI the package names must be the installed one, and run.
+file(READ ${WORK_DIR}/build/cli.txt cli)
+if(NOT cli STREQUAL "${prefix}/bin/copterhealth")
+  message(FATAL_ERROR "COPTERHEALTH_EXECUTABLE is '${cli}', expected '${prefix}/bin/copterhealth'")
+endif()
+execute_process(COMMAND ${cli} scenario list OUTPUT_VARIABLE scenarios COMMAND_ERROR_IS_FATAL ANY)
+if(NOT scenarios MATCHES "paper")
+  message(FATAL_ERROR "installed CLI: 'scenario list' printed '${scenarios}'")
+endif()
+foreach(file include/copterhealth/io/ulog.hpp share/copterhealth/make_report.py)
+  if(NOT EXISTS ${prefix}/${file})
+    message(FATAL_ERROR "not installed: ${file}")
+  endif()
+endforeach()
+file(GLOB_RECURSE version_file ${prefix}/*/copterhealthConfigVersion.cmake)
+if(NOT version_file)
+  message(FATAL_ERROR "not installed: copterhealthConfigVersion.cmake")
+endif()
+message(STATUS "consumer project built and run against ${prefix}")
