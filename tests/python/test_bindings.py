@@ -443,3 +443,17 @@ def test_read_ulog_of_a_real_flight_matches_ulog_dump(tmp_path):
         np.testing.assert_array_equal(sensors[name].astype(np.float64), dump[name], err_msg=name)
     assert np.all(np.diff(sensors["timestamp"].astype(np.int64)) > 0)
 
+
+# ---------------------------------------------------------------------------------------------
+# docs/python.md
+
+def test_the_worked_example_of_docs_python_md_runs_as_written(tmp_path):
+    text = (ROOT / "docs" / "python.md").read_text()
+    block = text.split("## Worked example")[1].split("```python\n")[1].split("```")[0]
+    environment = dict(os.environ, PYTHONPATH=str(BUILD / "python"), MPLBACKEND="Agg")
+    completed = subprocess.run([sys.executable, "-c", block], cwd=tmp_path, env=environment,
+                               capture_output=True, text=True, timeout=600)
+    assert completed.returncode == 0, completed.stderr
+    assert "recognises the GPS noise" in completed.stdout and "mean H" in completed.stdout
+    figure = (tmp_path / "health_degree.png").read_bytes()
+    assert figure.startswith(b"\x89PNG\r\n\x1a\n") and len(figure) > 20000
