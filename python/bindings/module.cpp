@@ -299,6 +299,9 @@ py::dict evaluate(const py::object& data, const std::string& estimator_name, con
   // Built first, as the CLI does, so an unknown estimator is refused before the data are read.
   evaluation::RecordedFlightEstimator estimator(scenario, estimator_name, false);
   if (py::isinstance<py::dict>(data)) return evaluate_arrays(data.cast<py::dict>(), &estimator, scenario, estimator_name);
+  // Any other mapping of arrays too (numpy.load of an .npz file, for one).
+  if (py::isinstance(data, py::module_::import("collections.abc").attr("Mapping")))
+    return evaluate_arrays(py::dict(data), &estimator, scenario, estimator_name);
   return evaluate_csv(path_text(data), &estimator, scenario, estimator_name);
 }
 

@@ -190,6 +190,16 @@ def test_evaluate_without_truth_or_mission_gives_the_same_estimates(medium_fligh
         np.testing.assert_array_equal(full[key], bare[key], err_msg=key)
 
 
+def test_evaluate_takes_any_mapping_of_arrays_such_as_an_npz_file(medium_flight, tmp_path):
+    sim = medium_flight[0]
+    np.savez(tmp_path / "flight.npz", **sim)
+    with np.load(tmp_path / "flight.npz") as archive:
+        from_npz = copterhealth.evaluate(archive, estimator="ekf")
+    direct = copterhealth.evaluate(sim, estimator="ekf")
+    for key in direct:
+        np.testing.assert_array_equal(from_npz[key], direct[key], err_msg=key)
+
+
 def test_evaluate_takes_overrides_like_set(medium_flight):
     sim = medium_flight[0]
     discard = copterhealth.evaluate(sim)
