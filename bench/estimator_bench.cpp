@@ -1,13 +1,28 @@
-// The cost of one cycle of the paper's estimators on the multicopter SHS model (4 modes,
-// 12 states, 12 measurements), at realistic states: the first 20 s of the paper scenario are
-// recorded once, and the cycles replay them (GPS big noise from 6 s on, so the modes disagree).
+// The cost of the paper's estimators on the multicopter SHS model (12 states, 12 measurements),
+// at realistic states: the whole 160 s paper scenario (seed 1) is flown once with the modified
+// IMM in the loop and its inputs and measurements recorded; the cycles below replay them in
+// order (every anomaly of Table 5 is in there), restarting the filter at the end.
+//
+//   BM_EkfStep               the single-mode EKF (the SCS baseline), one step
+//   BM_ClassicImmCycle       Table 2 on the paper's 4 modes (ShsModel) + the health degree H(k)
+//   BM_ModifiedImmCycle      Table 3 on the paper's 4 modes (ShsModel) + H(k): the target
+//   BM_StuckAwareImmCycle    Table 3 on the 7 modes of the stuck branch (the scenario default) + H(k)
+//   BM_MixtureHealthDegree   H(k) alone for the 4-mode modified IMM's mixtures
+//   BM_PaperScenario/<name>  the whole case study (simulation, estimator, evaluation) for one
+//                            estimator, as `copterhealth run` flies it
+// The estimator settings are the paper scenario's (policy discard, mixed-no-spread covariance,
+// relabelling of Pi); stuck_branch is switched off for the 4-mode benchmarks only.
 #include <benchmark/benchmark.h>
 
+#include <array>
+#include <span>
 #include <vector>
 
-#include "copterhealth/evaluation/flight_evaluation.hpp"
+#include "copterhealth/evaluation/case_study.hpp"
+#include "copterhealth/health/region_probability.hpp"
 #include "copterhealth/io/scenario_file.hpp"
 #include "copterhealth/multicopter/estimator_observers.hpp"
+#include "copterhealth/multicopter/observers.hpp"
 #include "copterhealth/multicopter/simulator.hpp"
 
 namespace {
@@ -19,19 +34,18 @@ struct Recorded {
   Scenario scenario;
   std::vector<Input> u;
   std::vector<Measurement> y;
-  State x0;
+  std::vector<Vector3> mission_point;
 };
 
 const Recorded& recorded() {
   static const Recorded data = [] {
-    Recorded r{io::load_scenario("paper"), {}, {}, State::Zero()};
-    r.scenario.duration = 20.0;
-    IdealObserver observer;
-    simulate(r.scenario, 7, observer, [&](const StepRecord& step, const Observer&) {
+    Recorded r{io::load_scenario("paper"), {}, {}, {}};
+    const auto observer = make_observer("modified-imm", r.scenario);
+    simulate(r.scenario, 1, *observer, [&](const StepRecord& step, const Observer&) {
       r.u.push_back(step.u);
       r.y.push_back(step.y);
+      r.mission_point.push_back(step.mission->position);
     });
-    r.x0 = r.scenario.initial_state;
     return r;
   }();
   return data;
@@ -44,12 +58,12 @@ StateCovariance initial_covariance(const Scenario& scenario) {
 void BM_EkfStep(benchmark::State& loop) {
   const Recorded& r = recorded();
   hybrid::Ekf<ShsModel> ekf(ShsModel(r.scenario));
-  ekf.reset(r.x0, initial_covariance(r.scenario));
+  ekf.reset(r.scenario.initial_state, initial_covariance(r.scenario));
   std::size_t k = 0;
   for (auto _ : loop) {
     if (k == r.u.size()) {
       k = 0;
-      ekf.reset(r.x0, initial_covariance(r.scenario));
+      ekf.reset(r.scenario.initial_state, initial_covariance(r.scenario));
     }
     benchmark::DoNotOptimize(ekf.step(r.u[k], r.y[k]));
     ++k;
@@ -57,16 +71,28 @@ void BM_EkfStep(benchmark::State& loop) {
 }
 BENCHMARK(BM_EkfStep);
 
+/// H(k) of an IMM's mixture of position Gaussians (eq. 13-14), as the flight evaluation computes it.
+template <class Model>
+double mixture_health(const hybrid::Imm<Model>& imm, const Recorded& r, std::size_t k) {
+  std::array<health::MixtureComponent, Model::kModeCount> components;
+  for (int j = 0; j < Model::kModeCount; ++j)
+    components[j] = {imm.mode_probabilities()[j], position(imm.mode_mean(j)), position_covariance(imm.mode_covariance(j))};
+  health::Region region = health::Region::ball;
+  health::parse(r.scenario.health.region, region);
+  return health::mixture_probability(region, components, r.mission_point[k], r.scenario.health.eps);
+}
+
 /// One IMM cycle followed by the health degree of its mixture (Table 3 steps 1-6).
-void imm_cycle(benchmark::State& loop, const hybrid::ImmOptions& options) {
+template <class Model>
+void imm_cycle(benchmark::State& loop, const hybrid::ImmOptions& options, bool with_health) {
   const Recorded& r = recorded();
-  const ShsModel model(r.scenario);
+  const Model model(r.scenario);
   auto make = [&] {
-    return hybrid::Imm<ShsModel>(model, options, r.scenario.estimator.transition,
-                                 r.scenario.estimator.initial_probabilities, r.x0, initial_covariance(r.scenario));
+    return hybrid::Imm<Model>(model, options, Model::transition_matrix(r.scenario.estimator),
+                              Model::initial_probabilities(r.scenario.estimator), r.scenario.initial_state,
+                              initial_covariance(r.scenario));
   };
-  hybrid::Imm<ShsModel> imm = make();
-  const Vector3 mission_point = r.scenario.mission.front().position;
+  hybrid::Imm<Model> imm = make();
   std::size_t k = 0;
   for (auto _ : loop) {
     if (k == r.u.size()) {
@@ -74,18 +100,71 @@ void imm_cycle(benchmark::State& loop, const hybrid::ImmOptions& options) {
       imm = make();
     }
     imm.step(r.u[k], r.y[k]);
-    std::array<health::MixtureComponent, kHealthStatusCount> components;
-    for (int j = 0; j < kHealthStatusCount; ++j)
-      components[j] = {imm.mode_probabilities()[j], position(imm.mode_mean(j)), position_covariance(imm.mode_covariance(j))};
-    benchmark::DoNotOptimize(health::mixture_probability(health::Region::ball, components, mission_point, 0.3));
+    if (with_health) benchmark::DoNotOptimize(mixture_health(imm, r, k));
+    benchmark::DoNotOptimize(imm.mean());
     ++k;
   }
 }
 
-void BM_ClassicImmCycle(benchmark::State& loop) { imm_cycle(loop, hybrid::classic_imm_options()); }
+void BM_ClassicImmCycle(benchmark::State& loop) {
+  imm_cycle<ShsModel>(loop, classic_imm_options(recorded().scenario), true);
+}
 BENCHMARK(BM_ClassicImmCycle);
 
-void BM_ModifiedImmCycle(benchmark::State& loop) { imm_cycle(loop, hybrid::modified_imm_options()); }
+void BM_ModifiedImmCycle(benchmark::State& loop) {
+  imm_cycle<ShsModel>(loop, modified_imm_options(recorded().scenario), true);
+}
 BENCHMARK(BM_ModifiedImmCycle);
+
+/// The same cycle without H(k): the filter's share of BM_ModifiedImmCycle.
+void BM_ModifiedImmCycleWithoutHealth(benchmark::State& loop) {
+  imm_cycle<ShsModel>(loop, modified_imm_options(recorded().scenario), false);
+}
+BENCHMARK(BM_ModifiedImmCycleWithoutHealth);
+
+void BM_StuckAwareImmCycle(benchmark::State& loop) {
+  imm_cycle<StuckAwareShsModel>(loop, modified_imm_options(recorded().scenario), true);
+}
+BENCHMARK(BM_StuckAwareImmCycle);
+
+/// H(k) alone, for the mixtures the 4-mode modified IMM produces along the flight (computed
+/// once, outside the timing).
+void BM_MixtureHealthDegree(benchmark::State& loop) {
+  const Recorded& r = recorded();
+  const ShsModel model(r.scenario);
+  hybrid::Imm<ShsModel> imm(model, modified_imm_options(r.scenario), ShsModel::transition_matrix(r.scenario.estimator),
+                            ShsModel::initial_probabilities(r.scenario.estimator), r.scenario.initial_state,
+                            initial_covariance(r.scenario));
+  using Mixture = std::array<health::MixtureComponent, kHealthStatusCount>;
+  std::vector<Mixture> mixtures;
+  for (std::size_t k = 0; k < r.u.size(); ++k) {
+    imm.step(r.u[k], r.y[k]);
+    Mixture& m = mixtures.emplace_back();
+    for (int j = 0; j < kHealthStatusCount; ++j)
+      m[j] = {imm.mode_probabilities()[j], position(imm.mode_mean(j)), position_covariance(imm.mode_covariance(j))};
+  }
+  std::size_t k = 0;
+  for (auto _ : loop) {
+    benchmark::DoNotOptimize(
+        health::mixture_probability(health::Region::ball, mixtures[k], r.mission_point[k], r.scenario.health.eps));
+    k = (k + 1) % mixtures.size();
+  }
+}
+BENCHMARK(BM_MixtureHealthDegree);
+
+/// The whole case study for one estimator: 16 000 steps of simulation, estimator, health
+/// degree and metrics (what `copterhealth run` does per estimator, without writing files).
+void BM_PaperScenario(benchmark::State& loop, const char* estimator, bool stuck_branch) {
+  Scenario scenario = io::load_scenario("paper");
+  scenario.estimator.stuck_branch = stuck_branch;
+  for (auto _ : loop) {
+    const auto flight = evaluation::fly_and_evaluate(scenario, 1, estimator);
+    benchmark::DoNotOptimize(flight.metrics->brier);
+  }
+}
+BENCHMARK_CAPTURE(BM_PaperScenario, ekf, "ekf", true)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PaperScenario, classic_imm, "classic-imm", true)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PaperScenario, modified_imm, "modified-imm", true)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PaperScenario, modified_imm_4modes, "modified-imm", false)->Unit(benchmark::kMillisecond);
 
 }  // namespace

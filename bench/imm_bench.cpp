@@ -87,3 +87,42 @@ void BM_LinearImmCycle12(benchmark::State& loop) {
 BENCHMARK(BM_LinearImmCycle12);
 
 }  // namespace
+
+// How the cost of a cycle grows with the number of modes r and the state size n (docs/
+// performance.md): fixed-size linear jump-Markov models with n states, n measurements (H = I)
+// and r modes, a random stable F shared by the modes and per-mode diagonal R (mode j has its
+// own measurement noise scale), healthy readings. Only the sizes change between the entries.
+namespace {
+
+template <int N, int R>
+void BM_LinearImmScaling(benchmark::State& loop) {
+  using ScalingModel = hybrid::BasicLinearJumpMarkovModel<N, N, R>;
+  Random random(5);
+  Matrix<N, N> F = Matrix<N, N>::Identity();
+  for (int a = 0; a < N; ++a)
+    for (int b = 0; b < N; ++b) F(a, b) += 0.01 * random.normal();
+  const Covariance<N> Q = Vector<N>::Constant(1e-4).asDiagonal();
+  std::array<typename ScalingModel::Mode, R> modes;
+  for (int j = 0; j < R; ++j)
+    modes[j] = {F, Matrix<N, N>::Identity(), Q, Covariance<N>(Vector<N>::Constant(1e-2 * (1 + j)).asDiagonal())};
+  const ScalingModel model(modes);
+  Matrix<R, R> Pi = Matrix<R, R>::Constant(0.05 / (R - 1));
+  Pi.diagonal().setConstant(0.95);
+  hybrid::Imm<ScalingModel> imm(model, hybrid::classic_imm_options(), Pi, Vector<R>::Constant(1.0 / R),
+                                Vector<N>::Zero(), Covariance<N>::Identity());
+  std::vector<Vector<N>> measurements;
+  for (int k = 0; k < 1000; ++k) measurements.push_back(random.normal<N>(Vector<N>::Constant(1e-2)));
+  std::size_t k = 0;
+  for (auto _ : loop) {
+    imm.step({}, measurements[k]);
+    k = (k + 1) % measurements.size();
+    benchmark::DoNotOptimize(imm.mean());
+  }
+}
+BENCHMARK_TEMPLATE(BM_LinearImmScaling, 12, 2);
+BENCHMARK_TEMPLATE(BM_LinearImmScaling, 12, 4);
+BENCHMARK_TEMPLATE(BM_LinearImmScaling, 12, 8);
+BENCHMARK_TEMPLATE(BM_LinearImmScaling, 6, 4);
+BENCHMARK_TEMPLATE(BM_LinearImmScaling, 24, 4);
+
+}  // namespace
