@@ -71,7 +71,8 @@ void BM_EkfStep(benchmark::State& loop) {
 }
 BENCHMARK(BM_EkfStep);
 
-/// H(k) of an IMM's mixture of position Gaussians (eq. 13-14), as the flight evaluation computes it.
+/// H(k) of an IMM's mixture of position Gaussians (eq. 13-14), as the flight evaluation computes it
+/// (flight_evaluation.cpp: same tolerance).
 template <class Model>
 double mixture_health(const hybrid::Imm<Model>& imm, const Recorded& r, std::size_t k) {
   std::array<health::MixtureComponent, Model::kModeCount> components;
@@ -79,7 +80,8 @@ double mixture_health(const hybrid::Imm<Model>& imm, const Recorded& r, std::siz
     components[j] = {imm.mode_probabilities()[j], position(imm.mode_mean(j)), position_covariance(imm.mode_covariance(j))};
   health::Region region = health::Region::ball;
   health::parse(r.scenario.health.region, region);
-  return health::mixture_probability(region, components, r.mission_point[k], r.scenario.health.eps);
+  return health::mixture_probability(region, components, r.mission_point[k], r.scenario.health.eps,
+                                     health::kFlightHealthTolerance);
 }
 
 /// One IMM cycle followed by the health degree of its mixture (Table 3 steps 1-6).
@@ -146,7 +148,8 @@ void BM_MixtureHealthDegree(benchmark::State& loop) {
   std::size_t k = 0;
   for (auto _ : loop) {
     benchmark::DoNotOptimize(
-        health::mixture_probability(health::Region::ball, mixtures[k], r.mission_point[k], r.scenario.health.eps));
+        health::mixture_probability(health::Region::ball, mixtures[k], r.mission_point[k], r.scenario.health.eps,
+                                    health::kFlightHealthTolerance));
     k = (k + 1) % mixtures.size();
   }
 }

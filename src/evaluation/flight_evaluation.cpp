@@ -32,7 +32,8 @@ HealthOfStep health_of(const EstimateSnapshot& estimate, const Vector3& mission_
     components[j] = {estimate.weights[j], estimate.position_means[j], estimate.position_covariances[j]};
   HealthOfStep health;
   health.H = health::mixture_probability(
-      region, std::span(components.data(), static_cast<std::size_t>(estimate.component_count)), mission_point, eps);
+      region, std::span(components.data(), static_cast<std::size_t>(estimate.component_count)), mission_point, eps,
+      health::kFlightHealthTolerance);
   health.H_threshold = health::threshold_health(region, position(estimate.mean), mission_point, eps);
   return health;
 }

@@ -670,6 +670,31 @@ ProbabilityEstimate make(double probability, double error, ProbabilityMethod met
   return {std::clamp(probability, 0.0, 1.0), error, method};
 }
 
+/// Docs 3.4 without the principal axes: the shortcut bounds with ||S||_F >= lambda_max in place
+/// of lambda_max (S = cov / eps^2, symmetric). For x - d ~ N(0, S), |x - d|^2 <= lambda_max chi^2_3,
+/// so the ball of radius |1 - |d|| about the mean d bounds the answer:
+///   |d| < 1:  1 - P <= P(chi^2_3 > (1 - |d|)^2 / ||S||_F)   (the unit ball contains that ball)
+///   |d| > 1:  P     <= P(chi^2_3 > (|d| - 1)^2 / ||S||_F)   (that ball misses the unit ball)
+/// Empty unless S is positive definite (its Cholesky factorisation succeeds), so that a
+/// covariance the full computation would refuse is never settled here.
+struct QuickBall {
+  bool mean_inside = false;  // |d| < 1: the bound is on 1 - P; else on P
+  double bound = 1.0;
+};
+
+std::optional<QuickBall> quick_ball_bound(const Vector3& mean, const Matrix3& cov, const Vector3& center,
+                                          double eps) {
+  const Matrix3 scaled = (0.5 * (cov + cov.transpose()) / eps) / eps;
+  const Eigen::LLT<Matrix3> cholesky(scaled);
+  if (cholesky.info() != Eigen::Success) return std::nullopt;
+  const double distance = ((mean - center) / eps).norm();
+  if (distance == 1.0) return std::nullopt;
+  const double frobenius = scaled.norm();
+  if (!(frobenius > 0.0) || !std::isfinite(frobenius)) return std::nullopt;
+  const double gap = distance < 1.0 ? 1.0 - distance : distance - 1.0;
+  return QuickBall{distance < 1.0, chi_square_upper_tail(3, gap * gap / frobenius)};
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------------------------------
@@ -697,6 +722,14 @@ std::string_view to_string(ProbabilityMethod method) {
 ProbabilityEstimate ball_probability_estimate(const Vector3& mean, const Matrix3& cov, const Vector3& center,
                                               double eps) {
   check_arguments("ball_probability", mean, cov, center, eps);
+  // The shortcuts of docs 3.4 first, with a bound that needs no eigendecomposition: they settle
+  // most of the filter's steps (spread much smaller than eps) for the price of a 3 x 3 Cholesky.
+  if (const std::optional<QuickBall> quick = quick_ball_bound(mean, cov, center, eps)) {
+    if (quick->mean_inside && quick->bound <= 0.5 * 0.5 * kEpsilon)
+      return make(1.0, quick->bound, ProbabilityMethod::exact);
+    if (!quick->mean_inside && quick->bound <= 0.5 * std::numeric_limits<double>::denorm_min())
+      return make(0.0, quick->bound, ProbabilityMethod::exact);
+  }
   const PrincipalAxes principal = principal_axes("ball_probability", mean, cov, center, eps);
   const Vector3 offset = principal.axes.transpose() * principal.mean;
 
@@ -818,11 +851,26 @@ double region_probability(Region region, const Vector3& mean, const Matrix3& cov
 
 double mixture_probability(Region region, std::span<const MixtureComponent> components, const Vector3& center,
                            double eps) {
+  return mixture_probability(region, components, center, eps, 0.0);
+}
+
+double mixture_probability(Region region, std::span<const MixtureComponent> components, const Vector3& center,
+                           double eps, double tolerance) {
+  if (!(tolerance >= 0.0 && tolerance < 1.0))
+    throw std::invalid_argument("mixture_probability: tolerance must lie in [0, 1)");
   double health = 0.0;
   for (const MixtureComponent& component : components) {
     if (!(component.weight >= 0.0) || !std::isfinite(component.weight))
       throw std::invalid_argument("mixture_probability: weights must be finite and non-negative");
     if (component.weight == 0.0) continue;
+    if (tolerance > 0.0 && region == Region::ball) {
+      check_arguments("ball_probability", component.mean, component.cov, center, eps);
+      if (const std::optional<QuickBall> quick = quick_ball_bound(component.mean, component.cov, center, eps);
+          quick && quick->bound <= tolerance) {
+        health += quick->mean_inside ? component.weight : 0.0;  // within `bound` of the component's P
+        continue;
+      }
+    }
     health += component.weight * region_probability(region, component.mean, component.cov, center, eps);
   }
   return std::clamp(health, 0.0, 1.0);

@@ -80,4 +80,15 @@ struct MixtureComponent {
 double mixture_probability(Region region, std::span<const MixtureComponent> components,
                            const Vector3& center, double eps);
 
+/// The same to an absolute accuracy `tolerance` (in [0, 1)) per unit weight: a ball component
+/// whose probability the rigorous bounds of docs/health-degree.md section 3.4 place within
+/// `tolerance` of 0 or 1 counts as that value, so |result - exact| <= tolerance * sum of weights
+/// (plus rounding). tolerance = 0 is the overload above. Box components are always computed.
+double mixture_probability(Region region, std::span<const MixtureComponent> components,
+                           const Vector3& center, double eps, double tolerance);
+
+/// The tolerance the flight evaluation computes H(k) with [choice]: the nested quadrature's own
+/// relative tolerance (docs/health-degree.md sections 3.3-3.4 and 5).
+inline constexpr double kFlightHealthTolerance = 1e-14;
+
 }  // namespace copterhealth::health

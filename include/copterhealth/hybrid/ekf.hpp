@@ -16,6 +16,7 @@
 // model never allocates.
 #pragma once
 
+#include <array>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -105,6 +106,45 @@ void mask_innovation(const Observation<N, M>& observation, const Vector<M>& resi
   }
 }
 
+/// P = A P A^T skipping the entries of A that are exactly zero, when at most kSparseShare of
+/// them are not (the multicopter's Jacobian has 45 of 144): returns false, P untouched, for a
+/// denser A. Each coefficient sums the same nonzero products in the same (ascending) order as
+/// the dense coefficient-based product, which only adds exact zeros besides, so the result is
+/// the dense one bit for bit (for finite A and P; the compiler may contract either differently).
+inline constexpr double kSparseShare = 0.5;
+
+template <class JacobianType, int N>
+bool sparse_propagate(const JacobianType& A, Covariance<N>& P) {
+  std::array<std::array<int, N>, N> columns;  // columns[r][0 .. count[r]) : the nonzeros of row r
+  std::array<int, N> count{};
+  int nonzeros = 0;
+  for (int r = 0; r < N; ++r)
+    for (int c = 0; c < N; ++c)
+      if (A(r, c) != 0.0) columns[r][count[r]++] = c;
+  for (int r = 0; r < N; ++r) nonzeros += count[r];
+  if (nonzeros > kSparseShare * N * N) return false;
+  // B = A P, row by row: B(r, :) = sum_c A(r, c) P(c, :).
+  Matrix<N, N> B;
+  for (int r = 0; r < N; ++r) {
+    if (count[r] == 0) {
+      B.row(r).setZero();
+      continue;
+    }
+    B.row(r) = A(r, columns[r][0]) * P.row(columns[r][0]);
+    for (int i = 1; i < count[r]; ++i) B.row(r) += A(r, columns[r][i]) * P.row(columns[r][i]);
+  }
+  // P = B A^T, column by column: P(:, s) = sum_c B(:, c) A(s, c).
+  for (int s = 0; s < N; ++s) {
+    if (count[s] == 0) {
+      P.col(s).setZero();
+      continue;
+    }
+    P.col(s) = B.col(columns[s][0]) * A(s, columns[s][0]);
+    for (int i = 1; i < count[s]; ++i) P.col(s) += B.col(columns[s][i]) * A(s, columns[s][i]);
+  }
+  return true;
+}
+
 /// log N(r; 0, S) = -0.5 (r^T S^-1 r + log det S + rows log 2 pi) from S = L L^T:
 /// r^T S^-1 r = |L^-1 r|^2 and log det S = 2 sum log L_ii. Masked rows have L_ii = 1, r_i = 0.
 template <int M>
@@ -113,6 +153,89 @@ double gaussian_log_density(const Eigen::LLT<Covariance<M>>& S_factor, const Vec
   const Vector<M> whitened = S_factor.matrixL().solve(residual);
   const double log_det = 2.0 * S_factor.matrixLLT().diagonal().array().log().sum();
   return -0.5 * (whitened.squaredNorm() + log_det + rows * std::log(2.0 * std::numbers::pi));
+}
+
+/// ekf_update for H = I and diagonal R (Observation::identity_H, diagonal_R): the rows taken one
+/// at a time, each a scalar Kalman update,
+///   e_i = r_i - (x - x_pred)_i   the residual of row i given the rows before it
+///   s_i = P_ii + R_ii (+ V_i)    its variance (the i-th pivot of the Cholesky factor of S)
+///   x += P(:, i) e_i / s_i,   P -= P(:, i) P(:, i)^T / s_i,   log L += log N(e_i; 0, s_i)
+/// which in exact arithmetic is the batch update and likelihood above (chain rule of the
+/// Gaussian; the Joseph form equals P - K S K^T for the optimal gain). The discard policy's
+/// likelihood adds the suspect rows after the update rows, conditioned on them, without moving
+/// the state; `extra_log_likelihood` (the stuck rows' term) is added. P stays exactly symmetric: each entry is updated by (P_ai P_bi) / s_i. On failure
+/// (a pivot s_i <= 0, or a non-finite likelihood) x and P are restored to the prediction.
+template <int N, int M>
+UpdateReport sequential_update(const Observation<N, M>& observation, ObservationPolicy policy,
+                               const Vector<M>& residual, const RowMask<M>& has_reading,
+                               double extra_log_likelihood, Vector<N>& x, Covariance<N>& P) {
+  static_assert(N == M && N != Eigen::Dynamic);
+  const Eigen::Index m = residual.size();
+  const Vector<N> x_predicted = x;
+  const Covariance<N> P_predicted = P;
+  UpdateReport report;
+  report.log_likelihood = -std::numeric_limits<double>::infinity();
+  auto fail = [&](FilterStatus status) {
+    x = x_predicted;
+    P = P_predicted;
+    report.status = status;
+    report.log_likelihood = -std::numeric_limits<double>::infinity();
+    return report;
+  };
+  double quadratic = 0.0, log_det = 0.0;
+  int rows = 0;
+  for (Eigen::Index i = 0; i < m; ++i) {
+    if (!has_reading[i]) continue;
+    const bool suspect = observation.suspect[i];
+    if (suspect && policy != ObservationPolicy::inflate) continue;
+    const double variance = observation.R(i, i) + (suspect ? observation.anomaly_variance[i] : 0.0);
+    const double e = residual[i] - (x[i] - x_predicted[i]);
+    const double s = P(i, i) + variance;
+    if (s <= 0.0) return fail(FilterStatus::not_positive_definite);
+    const double inverse = 1.0 / s;
+    quadratic += e * e * inverse;
+    log_det += std::log(s);
+    ++rows;
+    const Vector<N> column = P.col(i);
+    x += column * (e * inverse);
+    for (Eigen::Index b = 0; b < m; ++b) P.col(b) -= (column * column[b]) * inverse;
+  }
+  report.update_rows = rows;
+  if (policy == ObservationPolicy::discard) {
+    // The suspect rows with a reading, given the update rows: N(e_S; 0, P_SS + R_SS + V_S)
+    // with P the posterior, taken row by row on a copy of that block.
+    std::array<Eigen::Index, static_cast<std::size_t>(M)> suspect_rows{};
+    int count = 0;
+    for (Eigen::Index i = 0; i < m; ++i)
+      if (has_reading[i] && observation.suspect[i]) suspect_rows[static_cast<std::size_t>(count++)] = i;
+    if (count > 0) {
+      Covariance<M> block;
+      Vector<M> e;
+      for (int a = 0; a < count; ++a) {
+        const Eigen::Index ia = suspect_rows[static_cast<std::size_t>(a)];
+        e[a] = residual[ia] - (x[ia] - x_predicted[ia]);
+        for (int b = 0; b < count; ++b) block(a, b) = P(ia, suspect_rows[static_cast<std::size_t>(b)]);
+        block(a, a) += observation.R(ia, ia) + observation.anomaly_variance[ia];
+      }
+      for (int t = 0; t < count; ++t) {
+        const double s = block(t, t);
+        if (s <= 0.0) return fail(FilterStatus::not_positive_definite);
+        const double inverse = 1.0 / s;
+        quadratic += e[t] * e[t] * inverse;
+        log_det += std::log(s);
+        for (int a = t + 1; a < count; ++a) {
+          e[a] -= block(a, t) * inverse * e[t];
+          for (int b = t + 1; b < count; ++b) block(a, b) -= (block(a, t) * block(b, t)) * inverse;
+        }
+      }
+      rows += count;
+    }
+  }
+  report.likelihood_rows = rows;
+  report.log_likelihood =
+      -0.5 * (quadratic + log_det + rows * std::log(2.0 * std::numbers::pi)) + extra_log_likelihood;
+  if (!std::isfinite(report.log_likelihood)) return fail(FilterStatus::non_finite);
+  return report;
 }
 
 }  // namespace detail
@@ -124,7 +247,13 @@ void ekf_predict(const Model& model, int mode, const typename Model::Input& u,
                  typename Model::State& x, Covariance<Model::kStateDim>& P) {
   // The Jacobian is taken at x0, before x is overwritten.
   const auto& A = model.transition_jacobian(mode, x, u);
-  P = detail::product(detail::product(A, P), A.transpose()) + model.process_noise(mode);
+  constexpr int N = Model::kStateDim;
+  if constexpr (N != Eigen::Dynamic) {
+    if (!detail::sparse_propagate(A, P)) P = detail::product(detail::product(A, P), A.transpose());
+    P += model.process_noise(mode);
+  } else {
+    P = detail::product(detail::product(A, P), A.transpose()) + model.process_noise(mode);
+  }
   x = model.transition(mode, x, u);
 }
 
@@ -177,6 +306,10 @@ UpdateReport ekf_update(const Model& model, int mode, ObservationPolicy policy,
       const double variance = observation.stuck_variance[i];
       stuck_log_likelihood -= 0.5 * (change * change / variance + std::log(2.0 * std::numbers::pi * variance));
     }
+  }
+  if constexpr (N == M && N != Eigen::Dynamic) {
+    if (observation.identity_H && observation.diagonal_R)
+      return detail::sequential_update(observation, policy, residual, has_reading, stuck_log_likelihood, x, P);
   }
   const RowMask<M> suspect_reading = has_reading && observation.suspect;
 

@@ -64,6 +64,13 @@ struct Observation {
   Vector<M> stuck_variance = Vector<M>::Ones(M == Eigen::Dynamic ? 0 : M);
   /// A full turn in the unit of the angular rows (2 pi: radians; 360: degrees).
   double full_turn = 2.0 * std::numbers::pi;
+  /// Optional structure the filter may exploit (both false by default: the general update).
+  /// A model sets them only when they hold exactly: identity_H means M == N and H = I (row i
+  /// observes state i), diagonal_R that R has no off-diagonal entry. With both, ekf_update
+  /// takes the rows one at a time (sequential scalar updates, docs/performance.md): the same
+  /// posterior and likelihood in exact arithmetic, at a fraction of the cost.
+  bool identity_H = false;
+  bool diagonal_R = false;
 };
 
 /// The concept every hybrid model implements. Sizes may be Eigen::Dynamic (JSON model).
