@@ -18,16 +18,18 @@
 #include "copterhealth/hybrid/linear_model.hpp"
 #include "hybrid/test_models.hpp"
 
-#if defined(__GLIBC__) && !defined(__SANITIZE_ADDRESS__)
-#define COPTERHEALTH_COUNT_ALLOCATIONS 1
-#endif
+#include "support/allocation_counter.hpp"
 
 #if defined(COPTERHEALTH_COUNT_ALLOCATIONS)
+namespace copterhealth::testing {
+std::atomic<bool> allocation_counting{false};
+std::atomic<long> allocation_count{0};
+}  // namespace copterhealth::testing
+
 namespace {
-std::atomic<bool> counting{false};
-std::atomic<long> allocations{0};
 void count_allocation() {
-  if (counting.load(std::memory_order_relaxed)) allocations.fetch_add(1, std::memory_order_relaxed);
+  using namespace copterhealth::testing;
+  if (allocation_counting.load(std::memory_order_relaxed)) allocation_count.fetch_add(1, std::memory_order_relaxed);
 }
 }  // namespace
 
@@ -68,26 +70,8 @@ int posix_memalign(void** pointer, std::size_t alignment, std::size_t size) noex
 namespace copterhealth::hybrid {
 namespace {
 
-#if defined(COPTERHEALTH_COUNT_ALLOCATIONS)
-constexpr bool kCanCountAllocations = true;
-#else
-constexpr bool kCanCountAllocations = false;
-#endif
-
-/// The number of allocations made by `work` (-1 where they cannot be counted).
-template <class Work>
-long allocations_during(Work&& work) {
-#if defined(COPTERHEALTH_COUNT_ALLOCATIONS)
-  allocations.store(0);
-  counting.store(true);
-  work();
-  counting.store(false);
-  return allocations.load();
-#else
-  work();
-  return -1;
-#endif
-}
+using testing::allocations_during;
+using testing::kCanCountAllocations;
 
 TEST(ImmAllocation, TheCounterSeesAllocations) {
   // Without this, a zero below could mean the interposition is not in effect.
