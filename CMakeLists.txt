@@ -10,6 +10,11 @@ endif()
 
 option(COPTERHEALTH_BUILD_TESTS "Build the unit tests" ON)
 option(COPTERHEALTH_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+option(COPTERHEALTH_WITH_MPI "campaign spreads its flights over MPI ranks (OpenMPI, Debian libopenmpi-dev)" OFF)
+option(COPTERHEALTH_NATIVE "Optimise for this machine's CPU (-march=native): not portable, off by default" OFF)
+if(COPTERHEALTH_NATIVE)
+  add_compile_options(-march=native)
+endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(CLI11 REQUIRED)
@@ -46,6 +51,11 @@ target_link_libraries(copterhealth_cli PRIVATE copterhealth CLI11::CLI11 nlohman
 target_compile_options(copterhealth_cli PRIVATE -Wall -Wextra -Wpedantic)
 target_compile_definitions(copterhealth_cli PRIVATE
   COPTERHEALTH_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+if(COPTERHEALTH_WITH_MPI)
+  find_package(MPI REQUIRED COMPONENTS CXX)
+  target_link_libraries(copterhealth_cli PRIVATE MPI::MPI_CXX)
+  target_compile_definitions(copterhealth_cli PRIVATE COPTERHEALTH_WITH_MPI=1)
+endif()
 
 if(COPTERHEALTH_BUILD_TESTS)
   enable_testing()

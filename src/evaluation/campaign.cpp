@@ -76,6 +76,13 @@ double run_metric(const RunMetrics& m, std::size_t index) {
   return values[index];
 }
 
+void set_run_metric(RunMetrics& m, std::size_t index, double value) {
+  double* fields[] = {&m.position_rmse, &m.identification_accuracy, &m.false_alarm_rate, &m.no_mode_share,
+                      &m.detection_delay, &m.detected_share, &m.brier, &m.brier_threshold, &m.mean_H,
+                      &m.time_per_cycle_us};
+  *fields[index] = value;
+}
+
 RunMetrics run_metrics(const FlightMetrics& metrics, double seconds_per_cycle) {
   RunMetrics m;
   m.position_rmse = metrics.position_rmse;
@@ -135,6 +142,16 @@ std::size_t campaign_size(const CampaignSpec& spec) {
   return sweep_points(spec).size() * static_cast<std::size_t>(spec.runs) * spec.estimators.size();
 }
 
+RunResult campaign_flight(const CampaignSpec& spec, std::size_t index) {
+  const std::size_t per_point = static_cast<std::size_t>(spec.runs) * spec.estimators.size();
+  RunResult result;
+  result.point = index / per_point;
+  result.run = static_cast<long>((index % per_point) / spec.estimators.size());
+  result.estimator = spec.estimators[index % spec.estimators.size()];
+  result.seed = Random::derive_seed(spec.seed, static_cast<std::uint64_t>(result.run));
+  return result;
+}
+
 std::vector<RunResult> run_campaign(const CampaignSpec& spec, std::size_t first, std::size_t end, int threads,
                                     const std::function<void(std::size_t)>& progress) {
   const std::vector<SweepPoint> points = sweep_points(spec);
@@ -145,7 +162,6 @@ std::vector<RunResult> run_campaign(const CampaignSpec& spec, std::size_t first,
     overrides.insert(overrides.end(), point.assignments.begin(), point.assignments.end());
     scenarios.push_back(io::load_scenario(spec.scenario, overrides));
   }
-  const std::size_t per_point = static_cast<std::size_t>(spec.runs) * spec.estimators.size();
   std::vector<RunResult> results(end - first);
   std::atomic<std::size_t> next{first};
   std::atomic<std::size_t> done{0};
@@ -155,10 +171,7 @@ std::vector<RunResult> run_campaign(const CampaignSpec& spec, std::size_t first,
     for (std::size_t index; (index = next++) < end;) {
       try {
         RunResult& result = results[index - first];
-        result.point = index / per_point;
-        result.run = static_cast<long>((index % per_point) / spec.estimators.size());
-        result.estimator = spec.estimators[index % spec.estimators.size()];
-        result.seed = Random::derive_seed(spec.seed, static_cast<std::uint64_t>(result.run));
+        result = campaign_flight(spec, index);
         const EstimatorFlight flight = fly_and_evaluate(scenarios[result.point], result.seed, result.estimator);
         result.metrics = run_metrics(*flight.metrics, flight.seconds_per_cycle);
       } catch (...) {

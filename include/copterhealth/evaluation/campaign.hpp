@@ -57,6 +57,7 @@ struct RunMetrics {
 /// Names of RunMetrics' fields, in order, and access by index.
 const std::vector<std::string>& run_metric_names();
 double run_metric(const RunMetrics& metrics, std::size_t index);
+void set_run_metric(RunMetrics& metrics, std::size_t index, double value);
 RunMetrics run_metrics(const FlightMetrics& metrics, double seconds_per_cycle);
 
 struct RunResult {
@@ -74,6 +75,10 @@ struct Aggregate {
   double mean = 0.0, std = 0.0, ci_low = 0.0, ci_high = 0.0;
 };
 Aggregate aggregate(const std::vector<double>& values);
+
+/// Which flight index `index` of the full ordered list is (point-major, then run, then
+/// estimator): its point, run, estimator and seed; metrics left empty.
+RunResult campaign_flight(const CampaignSpec& spec, std::size_t index);
 
 /// The flights of `spec` with indices in [first, end) of the full ordered list (point-major,
 /// then run, then estimator), on `threads` threads. `progress(done)` is called from one thread

@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# The MPI build's check (called by .ci/run after scripts/test.sh): configures the optional MPI
+# build in build-mpi/ (the command-line tool only), runs a small campaign with
+# `mpirun -np 2` and the same campaign threaded with the main build (build/), and fails unless
+# the two summary.json are byte-identical and runs.csv agree outside the wall-clock column.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+started=$SECONDS
+cmake -S . -B build-mpi -DCMAKE_BUILD_TYPE=Release -DCOPTERHEALTH_WITH_MPI=ON \
+  -DCOPTERHEALTH_BUILD_TESTS=OFF -DCOPTERHEALTH_BUILD_BENCHMARKS=OFF >/dev/null
+cmake --build build-mpi -j"$(nproc)" --target copterhealth_cli
+out=$(mktemp -d)
+trap 'rm -rf "$out"' EXIT
+campaign=(campaign --runs 3 --seed 5 --set duration=40 --sweep health.eps=0.2,0.3)
+build/copterhealth "${campaign[@]}" --threads 2 --out "$out/threads"
+# OpenMPI refuses to start as root unless told; CI containers run as root.
+mpirun --allow-run-as-root --oversubscribe -np 2 build-mpi/copterhealth "${campaign[@]}" --threads 1 --out "$out/mpi"
+cmp "$out/threads/summary.json" "$out/mpi/summary.json"
+# runs.csv: identical but for the last column, time_per_cycle_us (wall clock).
+cmp <(sed 's/,[^,]*$//' "$out/threads/runs.csv") <(sed 's/,[^,]*$//' "$out/mpi/runs.csv")
+echo "MPI check: summary.json byte-identical (mpirun -np 2 vs 2 threads) in $((SECONDS - started)) s"
