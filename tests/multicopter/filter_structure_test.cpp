@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <vector>
 
@@ -18,7 +19,9 @@
 #include "copterhealth/hybrid/ekf.hpp"
 #include "copterhealth/hybrid/imm.hpp"
 #include "copterhealth/io/scenario_file.hpp"
+#include "copterhealth/multicopter/estimator_observers.hpp"
 #include "copterhealth/multicopter/shs_model.hpp"
+#include "copterhealth/multicopter/simulator.hpp"
 
 namespace copterhealth::multicopter {
 namespace {
@@ -196,6 +199,52 @@ TEST(FilterStructure, MixtureToleranceShortcutStaysWithinItsTolerance) {
   EXPECT_THROW(health::mixture_probability(health::Region::ball, std::array<health::MixtureComponent, 0>{},
                                            Vector3::Zero(), 0.3, 1.0),
                std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace copterhealth::multicopter
+
+namespace copterhealth::multicopter {
+namespace {
+
+TEST(FilterStructure, ImmOverTheFirstSecondsAgreesWithTheGeneralPath) {
+  // The 7-mode modified and classic IMM on the measurements of the seed-1 paper flight's first
+  // 20 s (open loop: both filters see the same inputs), with and without the structure flags.
+  Scenario scenario = io::load_scenario("paper");
+  scenario.duration = 20.0;
+  std::vector<Input> u;
+  std::vector<Measurement> y;
+  IdealObserver ideal;
+  simulate(scenario, 1, ideal, [&](const StepRecord& step, const Observer&) {
+    u.push_back(step.u);
+    y.push_back(step.y);
+  });
+  const StuckAwareShsModel model(scenario);
+  const WithoutStructure general(model);
+  const StateCovariance P0 = scenario.measurement_std.variances().asDiagonal();
+  for (const auto& options : {classic_imm_options(scenario), modified_imm_options(scenario)}) {
+    hybrid::Imm<StuckAwareShsModel> fast(model, options, StuckAwareShsModel::transition_matrix(scenario.estimator),
+                                         StuckAwareShsModel::initial_probabilities(scenario.estimator),
+                                         scenario.initial_state, P0);
+    hybrid::Imm<WithoutStructure> reference(general, options, StuckAwareShsModel::transition_matrix(scenario.estimator),
+                                            StuckAwareShsModel::initial_probabilities(scenario.estimator),
+                                            scenario.initial_state, P0);
+    double worst_mean = 0.0, worst_probability = 0.0;
+    std::size_t worst_step = 0;
+    for (std::size_t k = 0; k < u.size(); ++k) {
+      fast.step(u[k], y[k]);
+      reference.step(u[k], y[k]);
+      const double mean = (fast.mean() - reference.mean()).cwiseAbs().maxCoeff();
+      if (mean > worst_mean) worst_step = k;
+      worst_mean = std::max(worst_mean, mean);
+      worst_probability =
+          std::max(worst_probability, (fast.mode_probabilities() - reference.mode_probabilities()).cwiseAbs().maxCoeff());
+    }
+    EXPECT_LT(worst_mean, 1e-9) << "step " << worst_step;
+    EXPECT_LT(worst_probability, 1e-9);
+    std::printf("IMM open loop, 20 s: worst |mean difference| %.3g (step %zu), worst |probability difference| %.3g\n",
+                worst_mean, worst_step, worst_probability);
+  }
 }
 
 }  // namespace
