@@ -112,6 +112,12 @@ class MpiSession {
     return session;
   }
   Ranks ranks() const { return ranks_; }
+  /// MPI_Finalize now (idempotent), rather than in a static destructor at exit.
+  void finalize() {
+    int finalised = 0;
+    MPI_Finalized(&finalised);
+    if (owner_ && !finalised) MPI_Finalize();
+  }
 
  private:
   MpiSession() {
@@ -125,18 +131,16 @@ class MpiSession {
     MPI_Comm_rank(MPI_COMM_WORLD, &ranks_.rank);
     MPI_Comm_size(MPI_COMM_WORLD, &ranks_.size);
   }
-  ~MpiSession() {
-    int finalised = 0;
-    MPI_Finalized(&finalised);
-    if (owner_ && !finalised) MPI_Finalize();
-  }
+  ~MpiSession() { finalize(); }
   Ranks ranks_;
   bool owner_ = false;
 };
 
 Ranks mpi_ranks() { return MpiSession::instance().ranks(); }
+void mpi_finalize() { MpiSession::instance().finalize(); }
 #else
 Ranks mpi_ranks() { return {}; }
+void mpi_finalize() {}
 #endif
 
 /// The contiguous block of flight indices a rank flies: [total r / P, total (r + 1) / P).
@@ -230,7 +234,8 @@ int campaign(const CampaignOptions& options) {
     if (done == total) std::fputc('\n', stderr);
   };
   const auto results = run_flights(spec, total, threads, ranks, progress);
-  if (ranks.rank != 0) return kExitOk;  // rank 0 writes the outputs
+  if (ranks.size > 1) mpi_finalize();  // every rank is done with MPI: rank 0 writes the outputs
+  if (ranks.rank != 0) return kExitOk;
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   write_runs_csv(std::filesystem::path(options.out) / "runs.csv", spec, points, results);
   io::write_json_file((std::filesystem::path(options.out) / "summary.json").string(),
