@@ -95,7 +95,7 @@ int campaign(const CampaignOptions& options) {
   const int threads = options.threads > 0 ? options.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   const auto points = evaluation::sweep_points(spec);
   const std::size_t total = evaluation::campaign_size(spec);
-  std::filesystem::create_directories(options.out);
+  io::CreatedDirectoryGuard created(options.out);  // removed again if the campaign fails
   std::fprintf(stderr, "copterhealth campaign: %zu point(s) x %ld run(s) x %zu estimator(s) = %zu flights on %d thread(s)\n",
                points.size(), spec.runs, spec.estimators.size(), total, threads);
   const auto started = std::chrono::steady_clock::now();
@@ -113,6 +113,7 @@ int campaign(const CampaignOptions& options) {
   nlohmann::json summary = summary_json(spec, points, results);
   summary["timing"] = {{"threads", threads}, {"wall_seconds", seconds}};
   io::write_json_file((std::filesystem::path(options.out) / "summary.json").string(), summary);
+  created.keep();
   std::fprintf(stderr, "copterhealth campaign: %zu flights in %.1f s -> %s\n", total, seconds, options.out.c_str());
   return kExitOk;
 }

@@ -42,9 +42,12 @@ int evaluate(const EvaluateOptions& options) {
 
   // Streaming (--out -): flight.csv rows on stdout as they come, for online use.
   const bool streaming = options.out == "-";
+  // A refused run leaves no output directory behind when it made it (flight.csv itself is
+  // atomic); the guard is declared first so it runs after flight_csv has removed its temporary.
+  std::optional<io::CreatedDirectoryGuard> created;
   std::optional<io::AtomicOutputFile> flight_csv;
   if (!streaming) {
-    std::filesystem::create_directories(options.out);
+    created.emplace(options.out);
     flight_csv.emplace(std::filesystem::path(options.out) / "flight.csv");
   }
   std::ostream& out = streaming ? std::cout : flight_csv->stream();
@@ -77,6 +80,7 @@ int evaluate(const EvaluateOptions& options) {
   flight_csv->commit();
   if (auto window = windows.finish()) interval_health.push_back(*window);
   io::write_interval_health_csv((std::filesystem::path(options.out) / "interval_health.csv").string(), interval_health);
+  created->keep();
   std::fprintf(stderr, "copterhealth evaluate: %ld steps with %s -> %s\n", flight.rows_read(),
                options.estimator.c_str(), options.out.c_str());
   return kExitOk;

@@ -52,9 +52,8 @@ int run(const RunOptions& options) {
   const multicopter::Scenario scenario = io::load_scenario(options.scenario, overrides_of(options.sets));
   const std::uint64_t seed = options.seed.value_or(scenario.seed);
   const std::filesystem::path out(options.out);
-  std::error_code error;
-  std::filesystem::create_directories(out, error);
-  if (error) throw InputError(out.string(), 0, "--out", "cannot create the output directory: " + error.message());
+  // A failed run removes the output directory it created (docs/robustness.md).
+  io::CreatedDirectoryGuard created(out);
   std::fprintf(stderr, "copterhealth run: scenario %s, seed %llu, %ld steps, output in %s\n", scenario.name.c_str(),
                static_cast<unsigned long long>(seed), scenario.step_count(), out.string().c_str());
 
@@ -93,6 +92,7 @@ int run(const RunOptions& options) {
     yaml.commit();
   }
   io::write_json_file((out / "metrics.json").string(), metrics);
+  created.keep();
   print_summary(flights);
   if (options.figures) {
     std::fprintf(stderr, "copterhealth run: drawing figures and report.html ...\n");

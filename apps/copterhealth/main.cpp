@@ -41,6 +41,9 @@ int main(int argc, char** argv) {
   } catch (const InputError& e) {
     std::fprintf(stderr, "copterhealth: error: %s\n", e.what());
     return kExitBadInput;
+  } catch (const NumericalError& e) {
+    std::fprintf(stderr, "copterhealth: numerical failure (internal): %s\n", e.what());
+    return kExitInternal;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "copterhealth: internal error: %s\n", e.what());
     return kExitInternal;

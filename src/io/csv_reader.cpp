@@ -77,9 +77,14 @@ bool CsvReader::next() {
     if (!read_line(buffer_)) return false;
   } while (buffer_.empty());  // blank lines (a trailing newline) are not rows
   split(buffer_, cells_);
-  if (cells_.size() != columns_.size())
-    throw InputError(source_, line_, "", "expected " + std::to_string(columns_.size()) + " cells, found " +
-                                             std::to_string(cells_.size()));
+  if (cells_.size() < columns_.size())  // named after the first column without a cell
+    throw InputError(source_, line_, columns_[cells_.size()],
+                     "missing: the row has " + std::to_string(cells_.size()) + " cells, the header " +
+                         std::to_string(columns_.size()));
+  if (cells_.size() > columns_.size())
+    throw InputError(source_, line_, "column " + std::to_string(columns_.size() + 1),
+                     "unexpected cell: the row has " + std::to_string(cells_.size()) + " cells, the header " +
+                         std::to_string(columns_.size()));
   for (std::size_t i = 0; i < cells_.size(); ++i) {
     if (is_text_[i]) continue;
     const std::string cell = trimmed(cells_[i]);

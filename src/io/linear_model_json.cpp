@@ -40,9 +40,11 @@ class ModelValidator {
   void require_keys(const json& object, const std::string& field,
                     std::initializer_list<const char*> keys) const {
     if (!object.is_object()) refuse(field, "expected a JSON object");
-    for (const auto& [key, value] : object.items())
+    for (const auto& item : object.items()) {  // no structured binding: clang 14 cannot capture one
+      const std::string& key = item.key();
       if (std::none_of(keys.begin(), keys.end(), [&](const char* known) { return key == known; }))
         refuse(field.empty() ? key : field + "." + key, "unknown key");
+    }
     for (const char* key : keys)
       if (!object.contains(key)) refuse(field.empty() ? key : field + "." + key, "missing");
   }
@@ -242,10 +244,14 @@ MeasurementSeries parse_measurement_csv(std::string_view text, const std::string
       }
       z[c - 1] = value;
     }
+    if (!series.steps.empty() && k <= series.steps.back())
+      throw InputError(source, line_number, column_name(0, measurement_dim),
+                       "does not increase (previous row: " + std::to_string(series.steps.back()) + ")");
     series.steps.push_back(k);
     series.values.push_back(std::move(z));
   }
   if (!header_seen) throw InputError(source, 0, "header", "empty file: expected the header k,z0,...");
+  if (series.steps.empty()) throw InputError(source, line_number + 1, "", "no data rows after the header");
   return series;
 }
 

@@ -36,7 +36,8 @@ class Validator {
     if (!object.is_object()) refuse(field.empty() ? "(top level)" : field, "expected an object" + found(object));
     for (const char* key : required)
       if (!object.contains(key)) refuse(join(field, key), "missing");
-    for (const auto& [key, value] : object.items()) {
+    for (const auto& item : object.items()) {  // no structured binding: clang 14 cannot capture one
+      const std::string& key = item.key();
       const auto known = [&](std::initializer_list<const char*> keys) {
         return std::any_of(keys.begin(), keys.end(), [&](const char* k) { return key == k; });
       };

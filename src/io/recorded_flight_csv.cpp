@@ -34,7 +34,9 @@ bool RecordedFlightCsv::next(StepRecord& step) {
   step.k = reader_.rows_read();
   if (k_) {
     const double k = reader_.number(*k_);
-    if (std::isnan(k) || k != std::floor(k)) reader_.fail(*k_, "expected an integer step index");
+    // |k| < 2^53: an integer a double holds exactly, and far inside long (no overflowing cast).
+    if (std::isnan(k) || k != std::floor(k) || std::abs(k) >= 0x1p53)
+      reader_.fail(*k_, "expected an integer step index");
     step.k = static_cast<long>(k);
   }
   for (int i = 0; i < kInputDim; ++i) {

@@ -62,7 +62,8 @@ class MapReader {
 
   void finish() const {
     for (const auto& entry : node_) {
-      const std::string key = entry.first.as<std::string>();
+      if (!entry.first.IsScalar()) fail(entry.first, path_.empty() ? "document" : path_, "a key must be text");
+      const std::string key = entry.first.Scalar();
       if (!used_.count(key)) fail(entry.first, field(key), "unknown key");
     }
   }
@@ -335,6 +336,7 @@ std::vector<PathStep> key_path(const std::string& path) {
       const std::string digits = segment.substr(bracket + 1, segment.size() - bracket - 2);
       if (segment.back() != ']' || digits.empty() || digits.find_first_not_of("0123456789") != std::string::npos)
         throw InputError("", 0, path, "malformed key path");
+      if (digits.size() > 9) throw InputError("", 0, path, "list index too large");
       step.index = std::stoul(digits);
     }
     if (step.key.empty()) throw InputError("", 0, path, "malformed key path");
@@ -382,7 +384,10 @@ void apply_override(YAML::Node root, const ScenarioOverride& override_) {
 
 Scenario parse_scenario(std::string_view text, const std::string& source) { return parse_scenario(text, source, {}); }
 
-Scenario parse_scenario(std::string_view text, const std::string& source, const std::vector<ScenarioOverride>& overrides) {
+// A function-try-block: whatever else yaml-cpp throws on a strange document (a conversion or a
+// node access it refuses) is bad input too, reported at its mark.
+Scenario parse_scenario(std::string_view text, const std::string& source,
+                        const std::vector<ScenarioOverride>& overrides) try {
   YAML::Node root;
   try {
     root = YAML::Load(std::string(text));
@@ -421,6 +426,8 @@ Scenario parse_scenario(std::string_view text, const std::string& source, const 
     read_estimator(MapReader(map.take("estimator"), "estimator", source), scenario.estimator);
   map.finish();
   return scenario;
+} catch (const YAML::Exception& e) {
+  throw InputError(source, e.mark.is_null() ? 0 : e.mark.line + 1, "", "YAML: " + e.msg);
 }
 
 Scenario load_scenario(const std::string& name_or_path, const std::vector<ScenarioOverride>& overrides) {

@@ -48,6 +48,26 @@ void AtomicOutputFile::commit() {
   committed_ = true;
 }
 
+CreatedDirectoryGuard::CreatedDirectoryGuard(const std::filesystem::path& directory) {
+  std::filesystem::path top;
+  for (std::filesystem::path p = std::filesystem::absolute(directory); !p.empty() && !std::filesystem::exists(p);
+       p = p.parent_path()) {
+    top = p;
+    if (p == p.parent_path()) break;
+  }
+  std::error_code error;
+  std::filesystem::create_directories(directory, error);
+  if (error || !std::filesystem::is_directory(directory))
+    throw InputError(directory.string(), 0, "", "cannot create output directory: " + error.message());
+  created_ = top;
+}
+
+CreatedDirectoryGuard::~CreatedDirectoryGuard() {
+  if (created_.empty()) return;
+  std::error_code ignored;
+  std::filesystem::remove_all(created_, ignored);
+}
+
 std::string format_number(double value) {
   char buffer[32];
   const auto result = std::to_chars(buffer, buffer + sizeof buffer, value);

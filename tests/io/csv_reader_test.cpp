@@ -49,8 +49,10 @@ TEST(CsvReader, RefusalsNameFileLineAndColumn) {
   EXPECT_NE(std::string(text.what()).find("abc"), std::string::npos);
   const auto short_row = refusal("k,z0,z1\n1,0.5\n");
   EXPECT_EQ(short_row.line(), 2);
-  EXPECT_NE(std::string(short_row.what()).find("expected 3 cells, found 2"), std::string::npos);
+  EXPECT_EQ(short_row.field(), "z1");  // the first column without a cell
+  EXPECT_NE(std::string(short_row.what()).find("the row has 2 cells, the header 3"), std::string::npos);
   EXPECT_EQ(refusal("k,z0\n1,0.5,7\n").line(), 2);
+  EXPECT_EQ(refusal("k,z0\n1,0.5,7\n").field(), "column 3");
   EXPECT_NE(std::string(refusal("").what()).find("empty file"), std::string::npos);
   EXPECT_NE(std::string(refusal(std::string("k,\0z\n", 6)).what()).find("binary"), std::string::npos);
   EXPECT_EQ(refusal("k,z0\n1,inf\n").field(), "z0");

@@ -38,7 +38,7 @@ LinearImmProblem read_linear_model_json(const std::string& path);
 
 /// z.csv: header `k,z0,...,z{m-1}`, then one row per step. An empty cell or "nan" is a missing
 /// reading (NaN). Refused: a wrong header, a row with the wrong number of cells, a k that is not
-/// an integer, a cell that is not a number, an infinite value.
+/// an integer or does not increase, a cell that is not a number, an infinite value, no rows.
 struct MeasurementSeries {
   std::vector<long> steps;              // the k column, as read
   std::vector<Eigen::VectorXd> values;  // z(k), NaN where there is no reading

@@ -31,6 +31,21 @@ class AtomicOutputFile {
   bool committed_ = false;
 };
 
+/// Creates a directory (and its missing parents) for a command's outputs. Unless keep() is
+/// called, the destructor removes what it created, with anything written into it, so a refused
+/// or failed run leaves no output directory behind. A directory that existed is left alone.
+class CreatedDirectoryGuard {
+ public:
+  explicit CreatedDirectoryGuard(const std::filesystem::path& directory);
+  ~CreatedDirectoryGuard();
+  CreatedDirectoryGuard(const CreatedDirectoryGuard&) = delete;
+  CreatedDirectoryGuard& operator=(const CreatedDirectoryGuard&) = delete;
+  void keep() { created_.clear(); }
+
+ private:
+  std::filesystem::path created_;  // the top-most directory this guard created; empty if none
+};
+
 /// Shortest text that reads back as exactly `value` ("nan" never appears: callers print
 /// missing values as empty cells).
 std::string format_number(double value);
