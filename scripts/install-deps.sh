@@ -7,6 +7,7 @@ packages=(
   libeigen3-dev libcli11-dev nlohmann-json3-dev libyaml-cpp-dev
   libgtest-dev libbenchmark-dev libboost-dev
   python3 python3-matplotlib python3-numpy python3-pytest
+  clang-14 libclang-rt-14-dev   # scripts/fuzz.sh: libFuzzer (issue 8)
 )
 missing=()
 for p in "${packages[@]}"; do

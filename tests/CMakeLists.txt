@@ -3,14 +3,25 @@ find_package(GTest REQUIRED)
 find_package(Boost 1.74 REQUIRED)
 # One test binary: every *_test.cpp under tests/ (mirroring the layers of include/).
 file(GLOB_RECURSE COPTERHEALTH_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
-add_executable(copterhealth_tests ${COPTERHEALTH_TEST_SOURCES})
+# The fuzz targets' functions (without their libFuzzer entry points) replay the committed corpora
+# and crash inputs (tests/io/fuzz_regression_test.cpp).
+file(GLOB COPTERHEALTH_FUZZ_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/*_fuzz.cpp)
+add_executable(copterhealth_tests ${COPTERHEALTH_TEST_SOURCES} ${COPTERHEALTH_FUZZ_SOURCES})
 target_link_libraries(copterhealth_tests PRIVATE copterhealth GTest::gtest GTest::gtest_main
   nlohmann_json::nlohmann_json Boost::headers)
 target_include_directories(copterhealth_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(copterhealth_tests PRIVATE -Wall -Wextra)
-target_compile_definitions(copterhealth_tests PRIVATE
+target_compile_definitions(copterhealth_tests PRIVATE COPTERHEALTH_FUZZ_NO_MAIN
   COPTERHEALTH_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
   COPTERHEALTH_CLI="$<TARGET_FILE:copterhealth_cli>")
 add_dependencies(copterhealth_tests copterhealth_cli)
 include(GoogleTest)
 gtest_discover_tests(copterhealth_tests DISCOVERY_TIMEOUT 60)
+
+# The long numerical run (issue 8 item 3, docs/robustness.md): its own executable with the CTest
+# label "long"; `ctest -LE long` leaves it out (scripts/sanitize.sh does).
+add_executable(copterhealth_long_tests ${CMAKE_CURRENT_SOURCE_DIR}/long/long_run.cpp)
+target_link_libraries(copterhealth_long_tests PRIVATE copterhealth GTest::gtest GTest::gtest_main)
+target_include_directories(copterhealth_long_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_options(copterhealth_long_tests PRIVATE -Wall -Wextra)
+gtest_discover_tests(copterhealth_long_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS long TIMEOUT 3000)

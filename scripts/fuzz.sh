@@ -1,0 +1,69 @@
+#!/usr/bin/env bash
+# Builds the libFuzzer targets of tests/fuzz/ in build-fuzz (clang-14, -fsanitize=fuzzer,address,
+# undefined, the whole library instrumented) and runs each for FUZZ_SECONDS (default 60) from its
+# seeds: tests/fuzz/corpus/<name>/, the regression inputs in tests/data/<name>/crashes/, other
+# test files, and the real logs in ../shared/data/flightlogs (relative to the repository; skipped
+# when absent). Fails on the first crash, leak, timeout or sanitizer report; the input that did it
+# is left in build-fuzz/artifacts/<name>/. Prints executions, cov and ft per target
+# (docs/robustness.md). Usage: scripts/fuzz.sh [TARGET...]   (names without _fuzz)
+# FUZZ_BUILD_ONLY=1 only builds; FUZZ_BUILD_JOBS sets the build's -j (default 2).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+seconds=${FUZZ_SECONDS:-60}
+cxx=${FUZZ_CXX:-clang++-14}
+targets=("$@")
+[ ${#targets[@]} -gt 0 ] || targets=(ulog csv recorded_flight scenario model_json mixture_json)
+
+flags="-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -D_GLIBCXX_ASSERTIONS"
+cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER="$cxx" \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -gline-tables-only -DNDEBUG" \
+  -DCOPTERHEALTH_BUILD_FUZZERS=ON -DCOPTERHEALTH_BUILD_TESTS=OFF -DCOPTERHEALTH_BUILD_BENCHMARKS=OFF \
+  -DCMAKE_CXX_FLAGS="$flags" -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" >/dev/null
+cmake --build build-fuzz -j"${FUZZ_BUILD_JOBS:-2}" --target $(printf '%s_fuzz ' "${targets[@]}")
+[ "${FUZZ_BUILD_ONLY:-0}" = 1 ] && exit 0
+
+seeds_of() {  # the seed directories of a target, those that exist
+  local name=$1
+  local dirs=("tests/fuzz/corpus/$name" "tests/data/$name/crashes")
+  case $name in
+    ulog) dirs+=("../shared/data/flightlogs") ;;
+    csv | model_json) dirs+=(tests/data/imm/*/) ;;
+    scenario) dirs+=("scenarios") ;;
+  esac
+  for dir in "${dirs[@]}"; do [ -d "$dir" ] && echo "$dir"; done
+  return 0
+}
+
+summary=build-fuzz/fuzz-summary.txt
+: >"$summary"
+status=0
+for name in "${targets[@]}"; do
+  max_len=8192
+  [ "$name" = ulog ] && max_len=131072
+  work=build-fuzz/corpus/$name
+  artifacts=build-fuzz/artifacts/$name/
+  mkdir -p "$work" "$artifacts"
+  mapfile -t seeds < <(seeds_of "$name")
+  log=build-fuzz/$name.log
+  echo "== fuzz $name: ${seconds} s, seeds: ${seeds[*]}"
+  set +e
+  ASAN_OPTIONS=detect_leaks=1:allocator_may_return_null=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+    "build-fuzz/tests/fuzz/${name}_fuzz" -max_total_time="$seconds" -max_len="$max_len" -timeout=20 -rss_limit_mb=2048 \
+    -print_final_stats=1 -artifact_prefix="$artifacts" "$work" "${seeds[@]}" >"$log" 2>&1
+  rc=$?
+  set -e
+  runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
+  last=$(grep -E '^#[0-9]+' "$log" | tail -1 || true)
+  cov=$(sed -n 's/.* cov: \([0-9]*\).*/\1/p' <<<"$last")
+  ft=$(sed -n 's/.* ft: \([0-9]*\).*/\1/p' <<<"$last")
+  line="$name: exit $rc, executions ${runs:-?}, cov ${cov:-?}, ft ${ft:-?}, corpus $(ls "$work" | wc -l) files"
+  echo "$line" | tee -a "$summary"
+  if [ $rc -ne 0 ]; then
+    echo "fuzz $name FAILED (exit $rc); log $log, input in $artifacts:" >&2
+    grep -E 'ERROR|SUMMARY|Test unit written|fuzz check|terminate' "$log" | head -20 >&2 || true
+    status=1
+  fi
+done
+echo "fuzz summary ($seconds s per target):"
+cat "$summary"
+exit $status

@@ -1,0 +1,6 @@
+#set anomalies[99999999999999999999999].sensor=gps
+duration: 1
+T: 0.01
+mission:
+  - {t: 0, position: [0, 0, -5]}
+anomalies: []
