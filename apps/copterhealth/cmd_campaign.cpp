@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <functional>
+#include <optional>
 #include <stdexcept>
 #include <thread>
 #include <utility>
@@ -216,12 +217,14 @@ int campaign(const CampaignOptions& options) {
   const int threads = options.threads > 0 ? options.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   const auto points = evaluation::sweep_points(spec);
   const std::size_t total = evaluation::campaign_size(spec);
+  std::optional<io::CreatedDirectoryGuard> created;  // removed again if the campaign fails
   if (ranks.rank == 0) {
-    std::filesystem::create_directories(options.out);
+    created.emplace(options.out);
     std::fprintf(stderr, "copterhealth campaign: %zu point(s) x %ld run(s) x %zu estimator(s) = %zu flights on %d thread(s)",
                  points.size(), spec.runs, spec.estimators.size(), total, threads);
     if (ranks.size > 1) std::fprintf(stderr, " x %d MPI ranks (progress: rank 0's share)", ranks.size);
-    std::fputc('\n', stderr);
+    std::fputc('
+', stderr);
   }
   const auto started = std::chrono::steady_clock::now();
   auto progress = [&, total = flights_of_rank(total, ranks).second - flights_of_rank(total, ranks).first](std::size_t done) {
@@ -245,6 +248,7 @@ int campaign(const CampaignOptions& options) {
   timing["ranks"] = ranks.size;
   timing["wall_seconds"] = seconds;
   io::write_json_file((std::filesystem::path(options.out) / "timing.json").string(), timing);
+  created->keep();
   std::fprintf(stderr, "copterhealth campaign: %zu flights in %.1f s -> %s\n", total, seconds, options.out.c_str());
   return kExitOk;
 }
