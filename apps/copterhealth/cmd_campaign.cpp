@@ -223,8 +223,7 @@ int campaign(const CampaignOptions& options) {
     std::fprintf(stderr, "copterhealth campaign: %zu point(s) x %ld run(s) x %zu estimator(s) = %zu flights on %d thread(s)",
                  points.size(), spec.runs, spec.estimators.size(), total, threads);
     if (ranks.size > 1) std::fprintf(stderr, " x %d MPI ranks (progress: rank 0's share)", ranks.size);
-    std::fputc('
-', stderr);
+    std::fputc('\n', stderr);
   }
   const auto started = std::chrono::steady_clock::now();
   auto progress = [&, total = flights_of_rank(total, ranks).second - flights_of_rank(total, ranks).first](std::size_t done) {
