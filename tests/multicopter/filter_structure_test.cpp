@@ -26,8 +26,10 @@
 namespace copterhealth::multicopter {
 namespace {
 
-/// The same model with the structure flags cleared: the filter takes its general path.
-class WithoutStructure {
+/// The same model with the structure flags set (Structured: the filter's sequential update) or
+/// cleared (its general path). The SHS model itself leaves identity_H off for now (shs_model.cpp).
+template <bool Structured>
+class WithStructureFlags {
  public:
   static constexpr int kStateDim = StuckAwareShsModel::kStateDim;
   static constexpr int kMeasurementDim = StuckAwareShsModel::kMeasurementDim;
@@ -36,11 +38,11 @@ class WithoutStructure {
   using Input = StuckAwareShsModel::Input;
   using Measurement = StuckAwareShsModel::Measurement;
 
-  explicit WithoutStructure(const StuckAwareShsModel& model) : model_(model) {
+  explicit WithStructureFlags(const StuckAwareShsModel& model) : model_(model) {
     for (int j = 0; j < kModeCount; ++j) {
       observations_[j] = model.observation(j);
-      EXPECT_TRUE(observations_[j].identity_H && observations_[j].diagonal_R);
-      observations_[j].identity_H = observations_[j].diagonal_R = false;
+      EXPECT_TRUE(observations_[j].H.isIdentity(0.0));  // SI units: H = I exactly
+      observations_[j].identity_H = observations_[j].diagonal_R = Structured;
     }
   }
   int state_dim() const { return kStateDim; }
@@ -57,6 +59,9 @@ class WithoutStructure {
   StuckAwareShsModel model_;
   std::array<hybrid::Observation<kStateDim, kMeasurementDim>, kModeCount> observations_;
 };
+using WithStructure = WithStructureFlags<true>;
+using WithoutStructure = WithStructureFlags<false>;
+static_assert(hybrid::HybridModel<WithStructure>);
 static_assert(hybrid::HybridModel<WithoutStructure>);
 
 /// A covariance like the filter's: diagonal of the right sizes plus random correlations.
@@ -106,8 +111,8 @@ TEST(FilterStructure, SparsePredictIsTheDenseProductBitForBit) {
 
 TEST(FilterStructure, SequentialUpdateMatchesTheBatchUpdate) {
   const Scenario scenario = io::load_scenario("paper");
-  const StuckAwareShsModel model(scenario);
-  const WithoutStructure general(model);
+  const WithStructure model{StuckAwareShsModel(scenario)};
+  const WithoutStructure general{StuckAwareShsModel(scenario)};
   Random random(12);
   const Vector<12> nominal = scenario.measurement_std.variances();
   int compared = 0;
@@ -144,7 +149,7 @@ TEST(FilterStructure, SequentialUpdateMatchesTheBatchUpdate) {
 
 TEST(FilterStructure, SequentialUpdateReportsFailureAndKeepsThePrediction) {
   const Scenario scenario = io::load_scenario("paper");
-  const ShsModel model(scenario);
+  const WithStructure model{StuckAwareShsModel(scenario)};
   Random random(13);
   const State x0 = hover_state(random);
   StateCovariance P0 = random_covariance(random);
@@ -219,11 +224,11 @@ TEST(FilterStructure, ImmOverTheFirstSecondsAgreesWithTheGeneralPath) {
     u.push_back(step.u);
     y.push_back(step.y);
   });
-  const StuckAwareShsModel model(scenario);
-  const WithoutStructure general(model);
+  const WithStructure model{StuckAwareShsModel(scenario)};
+  const WithoutStructure general{StuckAwareShsModel(scenario)};
   const StateCovariance P0 = scenario.measurement_std.variances().asDiagonal();
   for (const auto& options : {classic_imm_options(scenario), modified_imm_options(scenario)}) {
-    hybrid::Imm<StuckAwareShsModel> fast(model, options, StuckAwareShsModel::transition_matrix(scenario.estimator),
+    hybrid::Imm<WithStructure> fast(model, options, StuckAwareShsModel::transition_matrix(scenario.estimator),
                                          StuckAwareShsModel::initial_probabilities(scenario.estimator),
                                          scenario.initial_state, P0);
     hybrid::Imm<WithoutStructure> reference(general, options, StuckAwareShsModel::transition_matrix(scenario.estimator),
