@@ -20,9 +20,11 @@
 #include <nlohmann/json.hpp>
 
 #include "copterhealth/core/error.hpp"
+#include "copterhealth/evaluation/log_evaluation.hpp"
 #include "copterhealth/evaluation/recorded_flight.hpp"
 #include "copterhealth/health/region_probability.hpp"
 #include "copterhealth/io/mixture_json.hpp"
+#include "copterhealth/io/px4_flight.hpp"
 #include "copterhealth/io/recorded_flight_csv.hpp"
 #include "copterhealth/io/scenario_file.hpp"
 #include "copterhealth/io/ulog.hpp"
@@ -264,17 +266,43 @@ bool looks_like_ulog(const std::string& path) {
   return file.read(head, sizeof head) && std::memcmp(head, kMagic, sizeof kMagic) == 0;
 }
 
+/// A PX4 ULog through the IMU-driven log model (docs/real-flights.md), as `evaluate --input
+/// FLIGHT.ulg` does: x_est holds that model's 12 states (position, velocity, Euler angles,
+/// accelerometer bias), not the paper model's.
+py::dict evaluate_ulog(const std::string& path, const std::string& estimator_name) {
+  evaluation::LogEvaluationSettings settings;
+  if (estimator_name == "classic-imm") settings.imm = hybrid::classic_imm_options();
+  else if (estimator_name != "modified-imm")
+    throw InputError("", 0, "--estimator", "a ULog is evaluated with classic-imm or modified-imm, not '" + estimator_name + "'");
+  std::vector<double> t, x_est, mu, H, H_threshold;
+  std::vector<std::int64_t> mode_id;
+  {
+    py::gil_scoped_release release;
+    const evaluation::RecordedFlight flight = io::read_px4_flight(io::read_ulog(path));
+    evaluation::evaluate_recorded_flight(flight, settings, [&](const evaluation::LogStep& step) {
+      t.push_back(step.t);
+      x_est.insert(x_est.end(), step.mean.data(), step.mean.data() + step.mean.size());
+      mu.insert(mu.end(), step.mu.begin(), step.mu.end());
+      mode_id.push_back(step.mode_id);
+      H.push_back(step.H);
+      H_threshold.push_back(step.H_threshold);
+    });
+  }
+  py::dict out;
+  out["t"] = vector_array(t);
+  out["x_est"] = matrix_array(x_est, static_cast<std::size_t>(multicopter::ImuModel::kStateDim));
+  out["mu"] = matrix_array(mu, 4);
+  out["mode_id"] = vector_array(mode_id);
+  out["H"] = vector_array(H);
+  out["H_threshold"] = vector_array(H_threshold);
+  return out;
+}
+
 py::dict evaluate_csv(const std::string& path, evaluation::RecordedFlightEstimator* estimator,
                       const multicopter::Scenario& scenario, const std::string& estimator_name) {
   std::error_code error;
   if (!std::filesystem::is_regular_file(path, error)) throw InputError(path, 0, "--input", "no such file");
-  if (looks_like_ulog(path)) {
-    PyErr_SetString(PyExc_NotImplementedError,
-                    (path + ": evaluating a ULog flight log is not in the library yet (issue 7); read it with "
-                            "copterhealth.read_ulog() or pass simulate's CSV or a dict of arrays")
-                        .c_str());
-    throw py::error_already_set();
-  }
+  if (looks_like_ulog(path)) return evaluate_ulog(path, estimator_name);
   std::ifstream file(path, std::ios::binary);
   if (!file) throw InputError(path, 0, "--input", "cannot open file for reading");
   EvaluationColumns columns;

@@ -371,10 +371,10 @@ def test_bad_mixture_names_the_field_like_the_cli(tmp_path):
         copterhealth.health_degree([1.0], [[0, 0, 0]], [np.eye(2)], [0, 0, 0], 0.3)
 
 
-def test_evaluating_a_ulog_is_not_implemented_yet(tmp_path):
+def test_evaluating_a_ulog_without_the_needed_topics_is_refused(tmp_path):
     path = tmp_path / "flight.ulg"
     path.write_bytes(ulog_bytes([]))
-    with pytest.raises(NotImplementedError, match="ULog"):
+    with pytest.raises(copterhealth.InputError):
         copterhealth.evaluate(path)
 
 
@@ -452,6 +452,24 @@ def test_read_ulog_of_a_real_flight_matches_ulog_dump(tmp_path):
     for name in sensors.dtype.names:
         np.testing.assert_array_equal(sensors[name].astype(np.float64), dump[name], err_msg=name)
     assert np.all(np.diff(sensors["timestamp"].astype(np.int64)) > 0)
+
+
+@pytest.mark.skipif(not (SHARED_LOGS / "px4_fmuv3_quad_mission_rtl.ulg").exists(),
+                    reason="shared flight logs not beside the source tree")
+def test_evaluate_of_a_real_ulog_matches_the_cli(tmp_path):
+    path = SHARED_LOGS / "px4_fmuv3_quad_mission_rtl.ulg"
+    result = copterhealth.evaluate(path)
+    run_cli("evaluate", "--input", path, "--no-figures", "--out", tmp_path / "eval")
+    cli = read_csv(tmp_path / "eval" / "flight.csv")
+    n = len(cli["t"])
+    assert result["x_est"].shape == (n, 12) and result["mu"].shape == (n, 4)
+    np.testing.assert_allclose(result["t"], cli["t"], rtol=1e-12)
+    for axis, name in enumerate(["est_px", "est_py", "est_pz"]):
+        np.testing.assert_allclose(result["x_est"][:, axis], cli[name], rtol=1e-9, atol=1e-9)
+    for j in range(4):
+        np.testing.assert_allclose(result["mu"][:, j], cli["mu_%d" % (j + 1)], rtol=1e-9, atol=1e-12)
+    np.testing.assert_array_equal(result["mode_id"], cli["mode_id"])
+    np.testing.assert_allclose(result["H"], cli["H"], rtol=1e-9, atol=1e-12)
 
 
 # ---------------------------------------------------------------------------------------------
