@@ -12,16 +12,12 @@
 #include "copterhealth/core/error.hpp"
 #include "copterhealth/io/dataflash.hpp"
 #include "support/cli.hpp"
+#include "support/flightlogs.hpp"
 
 namespace copterhealth {
 namespace {
 
-std::string crash_log_path() {
-  std::string dir = COPTERHEALTH_TEST_DATA_DIR "/../../../shared/data/flightlogs";
-  if (const char* env = std::getenv("COPTERHEALTH_FLIGHTLOGS"); env != nullptr && *env != '\0') dir = env;
-  const std::string path = dir + "/ardupilot_copter_log171_compass_ekf_crash.bin";
-  return std::filesystem::exists(path) ? path : "";
-}
+std::string crash_log_path() { return test::flightlog_path("ardupilot_copter_log171_compass_ekf_crash.bin"); }
 
 #define REQUIRE_CRASH_LOG(variable)                                                                   \
   const std::string variable = crash_log_path();                                                     \

@@ -14,29 +14,11 @@
 #include "copterhealth/io/px4_flight.hpp"
 #include "copterhealth/io/ulog.hpp"
 #include "support/cli.hpp"
+#include "support/flightlogs.hpp"
 
 namespace copterhealth {
 namespace {
 
-std::optional<std::string> flightlog_dir() {
-  if (const char* env = std::getenv("COPTERHEALTH_FLIGHTLOGS"); env != nullptr && *env != '\0') return env;
-  const std::string dir = COPTERHEALTH_TEST_DATA_DIR "/../../../shared/data/flightlogs";
-  if (std::filesystem::is_directory(dir)) return dir;
-  return std::nullopt;
-}
-
-std::string flightlog_path(const std::string& name) {
-  const auto dir = flightlog_dir();
-  if (!dir) return "";
-  const std::string path = *dir + "/" + name;
-  return std::filesystem::exists(path) ? path : "";
-}
-
-#define REQUIRE_FLIGHTLOG(variable, name)                                                             \
-  const std::string variable = flightlog_path(name);                                                 \
-  if (variable.empty())                                                                               \
-  GTEST_SKIP() << "shared flight log " << name                                                       \
-               << " not found (set COPTERHEALTH_FLIGHTLOGS or put shared/ beside the source tree)"
 
 // --- a few ULog bytes, written by hand ([spec] sections 2-3) --------------------------------
 std::string le(std::uint64_t value, std::size_t bytes) {

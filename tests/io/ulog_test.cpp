@@ -18,6 +18,7 @@
 #include "copterhealth/io/text_file.hpp"
 #include "copterhealth/io/ulog.hpp"
 #include "support/cli.hpp"
+#include "support/flightlogs.hpp"
 
 namespace copterhealth {
 namespace {
@@ -110,26 +111,8 @@ ULogWriter simple_log() {
 
 std::string sample(std::uint64_t t, float x) { return le(t, 8) + f32(x); }
 
-std::optional<std::string> flightlog_dir() {
-  if (const char* env = std::getenv("COPTERHEALTH_FLIGHTLOGS"); env != nullptr && *env != '\0') return env;
-  const std::string dir = COPTERHEALTH_TEST_DATA_DIR "/../../../shared/data/flightlogs";
-  if (std::filesystem::is_directory(dir)) return dir;
-  return std::nullopt;
-}
-
-/// The path of a shared flight log, or "" when the shared data are not beside the source tree.
-std::string flightlog_path(const std::string& name) {
-  const auto dir = flightlog_dir();
-  if (!dir) return "";
-  const std::string path = *dir + "/" + name;
-  return std::filesystem::exists(path) ? path : "";
-}
-
-#define REQUIRE_FLIGHTLOG(variable, name)                                                             \
-  const std::string variable = flightlog_path(name);                                                 \
-  if (variable.empty())                                                                               \
-  GTEST_SKIP() << "shared flight log " << name                                                       \
-               << " not found (set COPTERHEALTH_FLIGHTLOGS or put shared/ beside the source tree)"
+using test::flightlog_dir;
+using test::flightlog_path;
 
 /// Parsed logs are cached: several tests look at the same file.
 const ULog& cached_log(const std::string& path) {
