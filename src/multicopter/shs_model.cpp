@@ -26,12 +26,9 @@ BasicShsModel<StuckBranch>::BasicShsModel(const Scenario& scenario)
   healthy.has_stuck_rows = false;
   healthy.stuck = RowMask<kMeasurementDim>::Constant(false);
   healthy.stuck_variance = Vector<kMeasurementDim>::Ones();
-  // C = I12 (eq. 7) in SI units and a diagonal R would allow the filter's sequential update,
-  // but that update does not yet keep every mode's covariance positive definite over the paper
-  // flight (EstimatorInvariants.ProbabilitiesAndCovariancesValidOverThePaperScenario finds
-  // Cholesky failures), so the SHS model keeps the general (Joseph form) update until it does
-  // (docs/performance.md).
-  healthy.identity_H = false;
+  // C = I12 (eq. 7) and a diagonal R: in SI units H = I, which lets the filter take the rows one
+  // at a time (hybrid/ekf.hpp sequential_update); in other units H = D and the general update runs.
+  healthy.identity_H = (measurement_scale_.array() == 1.0).all();
   healthy.diagonal_R = true;
   observations_[mode_of(HealthStatus::healthy)] = healthy;
   for (std::size_t s = 0; s < kSensors.size(); ++s) {

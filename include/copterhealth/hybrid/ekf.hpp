@@ -163,7 +163,8 @@ double gaussian_log_density(const Eigen::LLT<Covariance<M>>& S_factor, const Vec
 /// which in exact arithmetic is the batch update and likelihood above (chain rule of the
 /// Gaussian; the Joseph form equals P - K S K^T for the optimal gain). The discard policy's
 /// likelihood adds the suspect rows after the update rows, conditioned on them, without moving
-/// the state; `extra_log_likelihood` (the stuck rows' term) is added. P stays exactly symmetric: each entry is updated by (P_ai P_bi) / s_i. On failure
+/// the state; `extra_log_likelihood` (the stuck rows' term) is added. P stays exactly symmetric:
+/// each entry is updated by (P_ai P_bi) / s_i. On failure
 /// (a pivot s_i <= 0, or a non-finite likelihood) x and P are restored to the prediction.
 template <int N, int M>
 UpdateReport sequential_update(const Observation<N, M>& observation, ObservationPolicy policy,
@@ -171,6 +172,10 @@ UpdateReport sequential_update(const Observation<N, M>& observation, Observation
                                double extra_log_likelihood, Vector<N>& x, Covariance<N>& P) {
   static_assert(N == M && N != Eigen::Dynamic);
   const Eigen::Index m = residual.size();
+  // The prediction A P A^T + Q is symmetric only to rounding, and without the batch path's
+  // final symmetrisation that rounding would accumulate from step to step: start from the
+  // symmetric part, which each scalar update below then keeps exactly symmetric.
+  P = 0.5 * (P + P.transpose()).eval();
   const Vector<N> x_predicted = x;
   const Covariance<N> P_predicted = P;
   UpdateReport report;
