@@ -172,10 +172,6 @@ UpdateReport sequential_update(const Observation<N, M>& observation, Observation
                                double extra_log_likelihood, Vector<N>& x, Covariance<N>& P) {
   static_assert(N == M && N != Eigen::Dynamic);
   const Eigen::Index m = residual.size();
-  // The prediction A P A^T + Q is symmetric only to rounding, and without the batch path's
-  // final symmetrisation that rounding would accumulate from step to step: start from the
-  // symmetric part, which each scalar update below then keeps exactly symmetric.
-  P = 0.5 * (P + P.transpose()).eval();
   const Vector<N> x_predicted = x;
   const Covariance<N> P_predicted = P;
   UpdateReport report;
@@ -187,8 +183,15 @@ UpdateReport sequential_update(const Observation<N, M>& observation, Observation
     report.log_likelihood = -std::numeric_limits<double>::infinity();
     return report;
   };
-  double quadratic = 0.0, log_det = 0.0;
+  // The rank-1 updates work on the lower triangle only, which also stands for the symmetric
+  // matrix: the prediction A P A^T + Q is symmetric only to rounding, and this way that rounding
+  // cannot accumulate from step to step. The upper triangle is mirrored from it at the end.
+  // log det S = sum log s_i is taken as the log of the product of the s_i (one log instead of
+  // one per row), flushed into the sum before it could leave the range of normal numbers.
+  constexpr double kProductLimit = 1e100;
+  double quadratic = 0.0, log_det = 0.0, pivot_product = 1.0;
   int rows = 0;
+  Vector<N> column;
   for (Eigen::Index i = 0; i < m; ++i) {
     if (!has_reading[i]) continue;
     const bool suspect = observation.suspect[i];
@@ -196,15 +199,27 @@ UpdateReport sequential_update(const Observation<N, M>& observation, Observation
     const double variance = observation.R(i, i) + (suspect ? observation.anomaly_variance[i] : 0.0);
     const double e = residual[i] - (x[i] - x_predicted[i]);
     const double s = P(i, i) + variance;
-    if (s <= 0.0) return fail(FilterStatus::not_positive_definite);
+    if (!(s > 0.0)) return fail(FilterStatus::not_positive_definite);
     const double inverse = 1.0 / s;
     quadratic += e * e * inverse;
-    log_det += std::log(s);
+    if (s > 1.0 / kProductLimit && s < kProductLimit) {
+      pivot_product *= s;
+      if (!(pivot_product > 1.0 / kProductLimit && pivot_product < kProductLimit)) {
+        log_det += std::log(pivot_product);
+        pivot_product = 1.0;
+      }
+    } else {
+      log_det += std::log(s);
+    }
     ++rows;
-    const Vector<N> column = P.col(i);
+    column.head(i) = P.row(i).head(i).transpose();
+    column.tail(m - i) = P.col(i).tail(m - i);
     x += column * (e * inverse);
-    for (Eigen::Index b = 0; b < m; ++b) P.col(b) -= (column * column[b]) * inverse;
+    P.template selfadjointView<Eigen::Lower>().rankUpdate(column, -inverse);
   }
+  for (Eigen::Index c = 1; c < m; ++c)
+    for (Eigen::Index r = 0; r < c; ++r) P(r, c) = P(c, r);
+  log_det += std::log(pivot_product);
   report.update_rows = rows;
   if (policy == ObservationPolicy::discard) {
     // The suspect rows with a reading, given the update rows: N(e_S; 0, P_SS + R_SS + V_S)
