@@ -356,7 +356,7 @@ constexpr int kRubenMaxTerms = 4000;
 /// Empty when K would exceed kRubenMaxTerms. The dimension n is a template parameter so that
 /// the loops over it unroll and the running sums stay in registers.
 template <int n>
-std::optional<Estimate> ruben_series(const ReducedBall& ball) {
+std::optional<Estimate> ruben_series(const ReducedBall& ball, double absolute_tolerance) {
   std::array<double, n> variance{}, q{}, c{};
   for (int i = 0; i < n; ++i) variance[i] = ball.sigma[i] * ball.sigma[i];
   const double beta = variance[0];
@@ -424,9 +424,11 @@ std::optional<Estimate> ruben_series(const ReducedBall& ball) {
       const double chi_square_bound = complement_accurate ? 1.0 - upper : t;  // times 1/(1 - rho)
       const double one_minus_rho = complement_accurate ? 1.0 : (rho_denominator - half_y) / rho_denominator;
       const double lower_estimate = weighted + partial * chi_square_bound;  // <= P
-      // Stop when the remainder is below half an ulp of the sum, or when 1 - S is down to
-      // the rounding the a_k carry (a few eps) and cannot be resolved further.
-      if (tail_weight * chi_square_bound <= 0.5 * kEpsilon * lower_estimate * one_minus_rho ||
+      // Stop when the remainder is below half an ulp of the sum (or below the caller's
+      // absolute tolerance), or when 1 - S is down to the rounding the a_k carry (a few eps)
+      // and cannot be resolved further.
+      if (tail_weight * chi_square_bound <=
+              std::max(0.5 * kEpsilon * lower_estimate, absolute_tolerance) * one_minus_rho ||
           tail_weight <= 4.0 * kEpsilon) {
         double chi_square_tail;  // F_{n+2K}(y), accurately
         if (complement_accurate) {
@@ -719,15 +721,21 @@ std::string_view to_string(ProbabilityMethod method) {
   return "?";
 }
 
-ProbabilityEstimate ball_probability_estimate(const Vector3& mean, const Matrix3& cov, const Vector3& center,
-                                              double eps) {
+namespace {
+
+/// The ball probability to the last digits (tolerance 0) or, for the flights, to an absolute
+/// `tolerance`: the shortcuts of docs 3.4 settle at 0 or 1 when their bound is within it, and
+/// Ruben's series stops once its remainder is (docs 3.4, "tolerance shortcut").
+ProbabilityEstimate ball_estimate(const Vector3& mean, const Matrix3& cov, const Vector3& center, double eps,
+                                  double tolerance) {
   check_arguments("ball_probability", mean, cov, center, eps);
+  const double settles_at_one = std::max(0.5 * 0.5 * kEpsilon, tolerance);
+  const double settles_at_zero = std::max(0.5 * std::numeric_limits<double>::denorm_min(), tolerance);
   // The shortcuts of docs 3.4 first, with a bound that needs no eigendecomposition: they settle
   // most of the filter's steps (spread much smaller than eps) for the price of a 3 x 3 Cholesky.
   if (const std::optional<QuickBall> quick = quick_ball_bound(mean, cov, center, eps)) {
-    if (quick->mean_inside && quick->bound <= 0.5 * 0.5 * kEpsilon)
-      return make(1.0, quick->bound, ProbabilityMethod::exact);
-    if (!quick->mean_inside && quick->bound <= 0.5 * std::numeric_limits<double>::denorm_min())
+    if (quick->mean_inside && quick->bound <= settles_at_one) return make(1.0, quick->bound, ProbabilityMethod::exact);
+    if (!quick->mean_inside && quick->bound <= settles_at_zero)
       return make(0.0, quick->bound, ProbabilityMethod::exact);
   }
   const PrincipalAxes principal = principal_axes("ball_probability", mean, cov, center, eps);
@@ -767,16 +775,25 @@ ProbabilityEstimate ball_probability_estimate(const Vector3& mean, const Matrix3
   const double largest_variance = ball.sigma[ball.dims - 1] * ball.sigma[ball.dims - 1];
   if (distance < 1.0) {
     const double outside = chi_square_upper_tail(ball.dims, (1.0 - distance) * (1.0 - distance) / largest_variance);
-    if (outside <= 0.5 * 0.5 * kEpsilon) return make(1.0, outside, ProbabilityMethod::exact);
+    if (outside <= settles_at_one) return make(1.0, outside, ProbabilityMethod::exact);
   } else {
     const double inside = chi_square_upper_tail(ball.dims, (distance - 1.0) * (distance - 1.0) / largest_variance);
-    if (inside <= 0.5 * std::numeric_limits<double>::denorm_min()) return make(0.0, inside, ProbabilityMethod::exact);
+    if (inside <= settles_at_zero) return make(0.0, inside, ProbabilityMethod::exact);
   }
 
-  if (const std::optional<Estimate> series = ball.dims == 2 ? ruben_series<2>(ball) : ruben_series<3>(ball))
+  // The reduced ball has radius 1: an absolute tolerance on P is one on the series.
+  if (const std::optional<Estimate> series =
+          ball.dims == 2 ? ruben_series<2>(ball, tolerance) : ruben_series<3>(ball, tolerance))
     return make(series->value, series->error, ProbabilityMethod::ruben_series);
   const Estimate quadrature = ball_quadrature(ball, 0, slack);
   return make(quadrature.value, quadrature.error, ProbabilityMethod::nested_quadrature);
+}
+
+}  // namespace
+
+ProbabilityEstimate ball_probability_estimate(const Vector3& mean, const Matrix3& cov, const Vector3& center,
+                                              double eps) {
+  return ball_estimate(mean, cov, center, eps, 0.0);
 }
 
 double ball_probability(const Vector3& mean, const Matrix3& cov, const Vector3& center, double eps) {
@@ -858,18 +875,24 @@ double mixture_probability(Region region, std::span<const MixtureComponent> comp
                            double eps, double tolerance) {
   if (!(tolerance >= 0.0 && tolerance < 1.0))
     throw std::invalid_argument("mixture_probability: tolerance must lie in [0, 1)");
-  double health = 0.0;
+  double total_weight = 0.0;
+  int count = 0;
   for (const MixtureComponent& component : components) {
     if (!(component.weight >= 0.0) || !std::isfinite(component.weight))
       throw std::invalid_argument("mixture_probability: weights must be finite and non-negative");
+    total_weight += component.weight;
+    count += component.weight > 0.0 ? 1 : 0;
+  }
+  // The error budget tolerance * sum w is shared equally among the components: component j may
+  // be off by tolerance * sum w / (count w_j), so a light component is computed more coarsely.
+  const double budget = count > 0 ? tolerance * total_weight / count : 0.0;
+  double health = 0.0;
+  for (const MixtureComponent& component : components) {
     if (component.weight == 0.0) continue;
     if (tolerance > 0.0 && region == Region::ball) {
-      check_arguments("ball_probability", component.mean, component.cov, center, eps);
-      if (const std::optional<QuickBall> quick = quick_ball_bound(component.mean, component.cov, center, eps);
-          quick && quick->bound <= tolerance) {
-        health += quick->mean_inside ? component.weight : 0.0;  // within `bound` of the component's P
-        continue;
-      }
+      health += component.weight *
+                ball_estimate(component.mean, component.cov, center, eps, budget / component.weight).probability;
+      continue;
     }
     health += component.weight * region_probability(region, component.mean, component.cov, center, eps);
   }

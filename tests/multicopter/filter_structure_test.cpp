@@ -165,9 +165,9 @@ TEST(FilterStructure, SequentialUpdateReportsFailureAndKeepsThePrediction) {
 }
 
 TEST(FilterStructure, MixtureToleranceShortcutStaysWithinItsTolerance) {
-  // Random mixtures from concentrated to wide, means inside and outside the ball: the shortcut
-  // and the full computation agree to the tolerance, and the shortcut is really taken (else
-  // this test would show nothing). (The golden test covers the mixtures of a real flight.)
+  // Random mixtures from concentrated to wide, means inside and outside the ball, equal and
+  // unequal weights: the shortcut and the full computation agree to the tolerance, and the
+  // shortcut is really taken (else this test would show nothing). (The golden test covers the mixtures of a real flight.)
   Random random(14);
   int shortcut_taken = 0, computed = 0;
   double worst = 0.0;
@@ -182,6 +182,13 @@ TEST(FilterStructure, MixtureToleranceShortcutStaysWithinItsTolerance) {
       c.cov = spread * (G * G.transpose() / 3.0 + 0.05 * Matrix3::Identity());
       c.mean = center + 0.3 * std::pow(10.0, random.uniform() - 0.5) * random.normal<3>(Vector3::Ones());
       c.weight = 0.25;
+    }
+    // Half the trials with unequal weights down to 1e-8 (normalised): the light components get
+    // a larger share of the error budget, the sum must still meet the tolerance.
+    if (trial % 2 == 1) {
+      double sum = 0.0;
+      for (auto& c : components) sum += (c.weight = std::pow(10.0, -8.0 * random.uniform()));
+      for (auto& c : components) c.weight /= sum;
     }
     const double exact = health::mixture_probability(health::Region::ball, components, center, 0.3);
     const double fast =

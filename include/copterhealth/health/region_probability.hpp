@@ -80,9 +80,11 @@ struct MixtureComponent {
 double mixture_probability(Region region, std::span<const MixtureComponent> components,
                            const Vector3& center, double eps);
 
-/// The same to an absolute accuracy `tolerance` (in [0, 1)) per unit weight: a ball component
-/// whose probability the rigorous bounds of docs/health-degree.md section 3.4 place within
-/// `tolerance` of 0 or 1 counts as that value, so |result - exact| <= tolerance * sum of weights
+/// The same to an absolute accuracy `tolerance` (in [0, 1)) per unit weight: the budget
+/// tolerance * sum w is shared equally among the ball components, and component j, allowed an
+/// error tolerance * sum w / (count w_j), counts as 0 or 1 when the rigorous bounds of
+/// docs/health-degree.md section 3.4 place it that close, and otherwise stops Ruben's series
+/// once its truncation bound is below it. So |result - exact| <= tolerance * sum of weights
 /// (plus rounding). tolerance = 0 is the overload above. Box components are always computed.
 double mixture_probability(Region region, std::span<const MixtureComponent> components,
                            const Vector3& center, double eps, double tolerance);
