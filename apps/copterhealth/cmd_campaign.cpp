@@ -12,6 +12,8 @@
 #include <thread>
 #include <utility>
 
+#include <unistd.h>
+
 #if defined(COPTERHEALTH_WITH_MPI)
 #include <mpi.h>
 #endif
@@ -226,14 +228,22 @@ int campaign(const CampaignOptions& options) {
     std::fputc('\n', stderr);
   }
   const auto started = std::chrono::steady_clock::now();
+  // On a terminal one bar redrawn in place after every flight; into a file or a CI log one line
+  // per tenth of the flights instead of thousands of carriage returns.
+  const bool terminal = isatty(fileno(stderr)) == 1;
+  std::size_t last_tenth = 0;
   auto progress = [&, total = flights_of_rank(total, ranks).second - flights_of_rank(total, ranks).first](std::size_t done) {
     if (ranks.rank != 0) return;
+    const std::size_t tenth = 10 * done / total;
+    if (!terminal && tenth == last_tenth && done != total) return;
+    last_tenth = tenth;
     const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
     const int width = 30;
     const int filled = static_cast<int>(width * done / total);
-    std::fprintf(stderr, "\r[%.*s%*s] %zu/%zu flights, %.1f s, ETA %.0f s ", filled, "##############################",
-                 width - filled, "", done, total, elapsed, done ? elapsed * (total - done) / done : 0.0);
-    if (done == total) std::fputc('\n', stderr);
+    std::fprintf(stderr, "%s[%.*s%*s] %zu/%zu flights, %.1f s, ETA %.0f s%s", terminal ? "\r" : "", filled,
+                 "##############################", width - filled, "", done, total, elapsed,
+                 done ? elapsed * (total - done) / done : 0.0, terminal ? " " : "\n");
+    if (terminal && done == total) std::fputc('\n', stderr);
   };
   const auto results = run_flights(spec, total, threads, ranks, progress);
   if (ranks.size > 1) mpi_finalize();  // every rank is done with MPI: rank 0 writes the outputs

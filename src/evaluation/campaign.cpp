@@ -164,7 +164,7 @@ std::vector<RunResult> run_campaign(const CampaignSpec& spec, std::size_t first,
   }
   std::vector<RunResult> results(end - first);
   std::atomic<std::size_t> next{first};
-  std::atomic<std::size_t> done{0};
+  std::size_t done = 0;  // flights finished, under progress_mutex
   std::mutex progress_mutex, error_mutex;
   std::exception_ptr error;
   auto worker = [&] {
@@ -179,10 +179,9 @@ std::vector<RunResult> run_campaign(const CampaignSpec& spec, std::size_t first,
         if (!error) error = std::current_exception();
         next = end;  // stop the other workers too
       }
-      const std::size_t finished = ++done;
       if (progress) {
-        std::lock_guard lock(progress_mutex);
-        progress(finished);
+        std::lock_guard lock(progress_mutex);  // counted under the lock: reported in order
+        progress(++done);
       }
     }
   };
