@@ -91,8 +91,12 @@ def draw(directory, dpi):
     pairs = [("test_ratio_gps_pos", "px4_pos_test_ratio", "GPS pos", "#d62728"),
              ("test_ratio_gps_hgt", None, "GPS height", "#ff7f0e"),
              ("test_ratio_baro", "px4_hgt_test_ratio", "baro / height", "#1f77b4"),
-             ("test_ratio_mag", "px4_mag_test_ratio", "compass", "#9467bd")]
+             ("test_ratio_mag", "px4_mag_test_ratio", "compass", "#9467bd"),
+             ("test_ratio_mag_strength", None, "field strength", "#8c564b"),
+             ("test_ratio_gps_accuracy", None, "GPS accuracy", "#e377c2")]
     for ours, theirs, label, colour in pairs:
+        if ours not in flight:
+            continue
         y = numbers(np, flight[ours])
         ax.semilogy(t[~np.isnan(y)], np.maximum(y[~np.isnan(y)], 1e-4), ".", ms=2.5, color=colour,
                     label=f"ours {label}")
@@ -116,18 +120,22 @@ def draw(directory, dpi):
     fig.savefig(os.path.join(figures, "overview.png"), dpi=dpi)
     plt.close(fig)
 
-    fig, axes = plt.subplots(4, 1, figsize=(9, 7), sharex=True)
     rows = [("test_ratio_gps_pos", "px4_pos_test_ratio", "GPS horizontal position (ours: dots; also GPS height, x)"),
             ("test_ratio_gps_vel", "px4_vel_test_ratio", "GPS velocity"),
+            ("test_ratio_gps_accuracy", None, "GPS receiver accuracy eph (ours only; 1 at 3 m, PX4's EKF2_REQ_EPH)"),
             ("test_ratio_baro", "px4_hgt_test_ratio", "barometer (autopilot: its height source)"),
-            ("test_ratio_mag", "px4_mag_test_ratio", "compass heading (autopilot: magnetometer)")]
+            ("test_ratio_mag", "px4_mag_test_ratio", "compass heading (autopilot: magnetometer)"),
+            ("test_ratio_mag_strength", None, "magnetic field strength |B| (ours only)")]
+    rows = [row for row in rows if row[0] in flight]
+    fig, axes = plt.subplots(len(rows), 1, figsize=(9, 1.75 * len(rows)), sharex=True)
     for ax, (ours, theirs, label) in zip(axes, rows):
         y = numbers(np, flight[ours])
         ax.semilogy(t[~np.isnan(y)], np.maximum(y[~np.isnan(y)], 1e-4), ".", ms=3, label="ours")
         if ours == "test_ratio_gps_pos":
             h = numbers(np, flight["test_ratio_gps_hgt"])
             ax.semilogy(t[~np.isnan(h)], np.maximum(h[~np.isnan(h)], 1e-4), "x", ms=3, label="ours, GPS height")
-        ax.semilogy(t, np.maximum(numbers(np, flight[theirs]), 1e-4), lw=0.9, label="autopilot")
+        if theirs is not None:
+            ax.semilogy(t, np.maximum(numbers(np, flight[theirs]), 1e-4), lw=0.9, label="autopilot")
         ax.axhline(1.0, color="k", lw=0.8, ls="--")
         ax.set_title(label, fontsize=9)
         ax.set_ylim(1e-4, max(10.0, ax.get_ylim()[1]))

@@ -152,6 +152,19 @@ LogSummary evaluate_recorded_flight(const RecordedFlight& flight, const LogEvalu
   if (baro0 == nullptr) baro0 = &flight.baro_altitude.front();
   const double baro_offset = baro0->value + x0[kPd];  // baro_D = -(altitude) + offset
 
+  // B_ref of the field-strength row: the mean magnitude of the first readings from t0.
+  {
+    auto it = std::lower_bound(flight.magnetometer.begin(), flight.magnetometer.end(), t0,
+                               [](const RecordedFlight::Triple& s, double v) { return s.t < v; });
+    if (it != flight.magnetometer.begin() && it == flight.magnetometer.end()) --it;
+    double sum = 0.0;
+    int count = 0;
+    for (; it != flight.magnetometer.end() && count < std::max(settings.mag_reference_samples, 1); ++it, ++count)
+      sum += it->value.norm();
+    summary.mag_reference = sum / std::max(count, 1);
+  }
+  const double mag_reference = summary.mag_reference;
+
   hybrid::Imm<ImuModel> imm(model, settings.imm, model.transition_matrix(), model.initial_probabilities(), x0, P0);
 
   Cursor gps(flight.gps);
@@ -165,10 +178,10 @@ LogSummary evaluate_recorded_flight(const RecordedFlight& flight, const LogEvalu
   baro.advance(t0 - 1e-9);
   mag.advance(t0 - 1e-9);
 
-  const ImuModel::ObservationType& healthy = model.observation(kHealthy);
+  const ImuModel::ObservationType& healthy = imm.model().observation(kHealthy);  // R changes with the GPS
   std::array<long, 5> recognised{};
   std::array<double, 4> mu_sum{};
-  std::array<long, 5> ratio_count{}, ratio_above{};
+  std::array<long, 7> ratio_count{}, ratio_above{};
   std::map<std::string, long> sources;
   double H_sum = 0.0;
   LogStep step;
@@ -189,6 +202,9 @@ LogSummary evaluate_recorded_flight(const RecordedFlight& flight, const LogEvalu
       const auto* g = gps.latest();
       y.segment<3>(kGpsN) = g->position;
       if (g->velocity_valid) y.segment<3>(kGpsVn) = g->velocity;
+      if (settings.gps_noise_from_receiver) imm.model().set_gps_accuracy(g->eph, g->epv, g->sacc);
+      if (settings.use_gps_accuracy && std::isfinite(g->eph) && g->eph > 0.0)
+        y[kGpsAccuracy] = std::log(g->eph / model_settings.gps_eph_nominal);
     }
     if (baro.advance(t)) y[kBaroD] = baro_offset - baro.latest()->value;
     if (mag.advance(t)) {
@@ -203,12 +219,14 @@ LogSummary evaluate_recorded_flight(const RecordedFlight& flight, const LogEvalu
         }
       }
       y[kHeading] = multicopter::heading_from_magnetometer(mag.latest()->value, roll, pitch, declination);
+      if (settings.use_mag_strength && mag_reference > 0.0) y[kMagStrength] = mag.latest()->value.norm() / mag_reference - 1.0;
     }
+    if (settings.noise_scales_with_step) imm.model().set_step_length(u.dt);
 
     // Test ratios against the fused estimate's one-step prediction, PX4 convention.
     const ImuModel::State prior = model.transition(kHealthy, fused, u);
     const auto A = model.transition_jacobian(kHealthy, fused, u);
-    const ImuModel::StateCovariance prior_P = A * fused_P * A.transpose() + model.process_noise(kHealthy);
+    const ImuModel::StateCovariance prior_P = A * fused_P * A.transpose() + imm.model().process_noise(kHealthy);
     std::array<double, kMeasurementDim> ratio;
     for (int i = 0; i < kMeasurementDim; ++i) {
       ratio[i] = kNaN;
@@ -220,7 +238,9 @@ LogSummary evaluate_recorded_flight(const RecordedFlight& flight, const LogEvalu
                           : i == kGpsD ? settings.gates.gps_position
                           : i <= kGpsVd ? settings.gates.gps_velocity
                           : i == kBaroD ? settings.gates.baro
-                                        : settings.gates.heading;
+                          : i == kHeading ? settings.gates.heading
+                          : i == kMagStrength ? settings.gates.mag_strength
+                                              : settings.gates.gps_accuracy;
       ratio[i] = r * r / (gate * gate * S);
     }
     auto group_max = [&](int from, int to) {
@@ -234,6 +254,8 @@ LogSummary evaluate_recorded_flight(const RecordedFlight& flight, const LogEvalu
     step.tr_gps_vel = group_max(kGpsVn, kGpsVd);
     step.tr_baro = ratio[kBaroD];
     step.tr_mag = ratio[kHeading];
+    step.tr_mag_strength = ratio[kMagStrength];
+    step.tr_gps_accuracy = ratio[kGpsAccuracy];
 
     const hybrid::FilterStatus result = imm.step(u, y);
     if (result != hybrid::FilterStatus::ok)
@@ -285,7 +307,8 @@ LogSummary evaluate_recorded_flight(const RecordedFlight& flight, const LogEvalu
     for (int j = 0; j < kModeCount; ++j) mu_sum[j] += step.mu[j];
     H_sum += step.H;
     ++sources[step.reference_source];
-    const std::array<double, 5> ratios = {step.tr_gps_pos, step.tr_gps_vel, step.tr_gps_hgt, step.tr_baro, step.tr_mag};
+    const std::array<double, 7> ratios = {step.tr_gps_pos, step.tr_gps_vel, step.tr_gps_hgt, step.tr_baro,
+                                          step.tr_mag,     step.tr_mag_strength, step.tr_gps_accuracy};
     for (std::size_t r = 0; r < ratios.size(); ++r) {
       if (std::isnan(ratios[r])) continue;
       ++ratio_count[r];

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <functional>
 #include <map>
+#include <utility>
 
 #include "copterhealth/core/error.hpp"
 #include "copterhealth/io/text_file.hpp"
@@ -20,7 +21,9 @@ std::vector<std::string> log_flight_columns() {
           "mu_1", "mu_2", "mu_3", "mu_4", "mode_id",
           "H", "H_threshold", "pM_x", "pM_y", "pM_z", "pM_source",
           "y_gps_n", "y_gps_e", "y_gps_d", "y_gps_vn", "y_gps_ve", "y_gps_vd", "y_baro_d", "y_heading",
+          "y_mag_strength", "y_gps_accuracy",
           "test_ratio_gps_pos", "test_ratio_gps_vel", "test_ratio_gps_hgt", "test_ratio_baro", "test_ratio_mag",
+          "test_ratio_mag_strength", "test_ratio_gps_accuracy",
           "px4_x", "px4_y", "px4_z",
           "px4_pos_test_ratio", "px4_vel_test_ratio", "px4_hgt_test_ratio", "px4_mag_test_ratio",
           "px4_gps_check_fail_flags"};
@@ -46,7 +49,9 @@ void write_log_flight_row(std::ostream& out, const LogStep& step) {
   for (int i = 0; i < 3; ++i) out << ',' << format_number(step.reference[i]);
   out << ',' << step.reference_source;
   for (double y : step.y) out << ',' << cell(y);
-  for (double r : {step.tr_gps_pos, step.tr_gps_vel, step.tr_gps_hgt, step.tr_baro, step.tr_mag}) out << ',' << cell(r);
+  for (double r : {step.tr_gps_pos, step.tr_gps_vel, step.tr_gps_hgt, step.tr_baro, step.tr_mag, step.tr_mag_strength,
+                   step.tr_gps_accuracy})
+    out << ',' << cell(r);
   for (int i = 0; i < 3; ++i) out << ',' << cell(step.autopilot_position[i]);
   const auto& a = step.autopilot;
   for (double v : {a.pos_test_ratio, a.vel_test_ratio, a.hgt_test_ratio, a.mag_test_ratio, a.gps_check_fail_flags})
@@ -70,6 +75,9 @@ const std::map<std::string, Setter>& numeric_settings() {
       COPTERHEALTH_MODEL_KEY(baro_anomaly_variance), COPTERHEALTH_MODEL_KEY(compass_anomaly_variance),
       COPTERHEALTH_MODEL_KEY(anomaly_onset_rate), COPTERHEALTH_MODEL_KEY(anomaly_recovery_rate),
       COPTERHEALTH_MODEL_KEY(anomaly_switch_rate), COPTERHEALTH_MODEL_KEY(initial_healthy_probability),
+      COPTERHEALTH_MODEL_KEY(mag_strength_std), COPTERHEALTH_MODEL_KEY(mag_strength_anomaly_variance),
+      COPTERHEALTH_MODEL_KEY(gps_eph_nominal), COPTERHEALTH_MODEL_KEY(gps_accuracy_log_std),
+      COPTERHEALTH_MODEL_KEY(gps_accuracy_anomaly_variance),
 #undef COPTERHEALTH_MODEL_KEY
       {"health.eps", [](LogEvaluationSettings& s, double v) { s.eps = v; }},
       {"health.window", [](LogEvaluationSettings& s, double v) { s.window = v; }},
@@ -77,6 +85,8 @@ const std::map<std::string, Setter>& numeric_settings() {
       {"gates.gps_velocity", [](LogEvaluationSettings& s, double v) { s.gates.gps_velocity = v; }},
       {"gates.baro", [](LogEvaluationSettings& s, double v) { s.gates.baro = v; }},
       {"gates.heading", [](LogEvaluationSettings& s, double v) { s.gates.heading = v; }},
+      {"gates.mag_strength", [](LogEvaluationSettings& s, double v) { s.gates.mag_strength = v; }},
+      {"gates.gps_accuracy", [](LogEvaluationSettings& s, double v) { s.gates.gps_accuracy = v; }},
       {"estimator.recognition_threshold", [](LogEvaluationSettings& s, double v) { s.imm.recognition_threshold = v; }},
       {"setpoint_max_age", [](LogEvaluationSettings& s, double v) { s.setpoint_max_age = v; }},
       {"max_step", [](LogEvaluationSettings& s, double v) { s.max_step = v; }},
@@ -93,6 +103,11 @@ std::vector<std::string> log_setting_keys() {
   keys.emplace_back("estimator.policy");
   keys.emplace_back("declination_deg");
   keys.emplace_back("tilt_from_autopilot");
+  keys.emplace_back("noise_scales_with_step");
+  keys.emplace_back("use_mag_strength");
+  keys.emplace_back("use_gps_accuracy");
+  keys.emplace_back("gps_noise_from_receiver");
+  keys.emplace_back("mag_reference_samples");
   return keys;
 }
 
@@ -118,9 +133,20 @@ void apply_log_setting(LogEvaluationSettings& settings, const std::string& assig
   }
   if (used == 0 || used != value.size() || !std::isfinite(number))
     throw InputError("", 0, "--set " + key, "expected a number, got '" + value + "'");
-  if (key == "tilt_from_autopilot") {
+  for (auto [name, flag] : {std::pair{"tilt_from_autopilot", &settings.tilt_from_autopilot},
+                             std::pair{"noise_scales_with_step", &settings.noise_scales_with_step},
+                             std::pair{"use_mag_strength", &settings.use_mag_strength},
+                             std::pair{"use_gps_accuracy", &settings.use_gps_accuracy},
+                             std::pair{"gps_noise_from_receiver", &settings.gps_noise_from_receiver}}) {
+    if (key != name) continue;
     if (number != 0.0 && number != 1.0) throw InputError("", 0, "--set " + key, "expected 0 or 1");
-    settings.tilt_from_autopilot = number == 1.0;
+    *flag = number == 1.0;
+    return;
+  }
+  if (key == "mag_reference_samples") {
+    if (number < 1.0 || number > 1e6 || number != std::floor(number))
+      throw InputError("", 0, "--set " + key, "expected a whole number from 1 to 1000000");
+    settings.mag_reference_samples = static_cast<int>(number);
     return;
   }
   if (key == "declination_deg") {
@@ -156,7 +182,8 @@ nlohmann::json to_json(const evaluation::LogSummary& summary, const LogEvaluatio
         {"compass", summary.time_fraction_recognised[4]}}},
       {"mean_mu", summary.mean_mu},
       {"mean_H", summary.mean_H},
-      {"test_ratio_names", {"gps_pos", "gps_vel", "gps_hgt", "baro", "mag"}},
+      {"test_ratio_names", {"gps_pos", "gps_vel", "gps_hgt", "baro", "mag", "mag_strength", "gps_accuracy"}},
+      {"mag_reference_gauss", summary.mag_reference},
       {"max_test_ratio", summary.max_test_ratio},
       {"fraction_test_ratio_above_1", summary.fraction_test_ratio_above_1},
       {"reference_sources", summary.reference_sources},
@@ -166,13 +193,20 @@ nlohmann::json to_json(const evaluation::LogSummary& summary, const LogEvaluatio
         {"region", settings.region == health::Region::ball ? "ball" : "box"},
         {"window", settings.window},
         {"tilt_from_autopilot", settings.tilt_from_autopilot},
+        {"noise_scales_with_step", settings.noise_scales_with_step},
+        {"use_mag_strength", settings.use_mag_strength},
+        {"use_gps_accuracy", settings.use_gps_accuracy},
+        {"gps_noise_from_receiver", settings.gps_noise_from_receiver},
+        {"mag_reference_samples", settings.mag_reference_samples},
         {"policy", std::string(hybrid::to_string(settings.imm.policy))},
         {"recognition_threshold", settings.imm.recognition_threshold},
         {"gates",
          {{"gps_position", settings.gates.gps_position},
           {"gps_velocity", settings.gates.gps_velocity},
           {"baro", settings.gates.baro},
-          {"heading", settings.gates.heading}}},
+          {"heading", settings.gates.heading},
+          {"mag_strength", settings.gates.mag_strength},
+          {"gps_accuracy", settings.gates.gps_accuracy}}},
         {"model",
          {{"accel_noise", m.accel_noise},
           {"gyro_noise", m.gyro_noise},
@@ -192,7 +226,12 @@ nlohmann::json to_json(const evaluation::LogSummary& summary, const LogEvaluatio
           {"anomaly_onset_rate", m.anomaly_onset_rate},
           {"anomaly_recovery_rate", m.anomaly_recovery_rate},
           {"anomaly_switch_rate", m.anomaly_switch_rate},
-          {"initial_healthy_probability", m.initial_healthy_probability}}}}}};
+          {"initial_healthy_probability", m.initial_healthy_probability},
+          {"mag_strength_std", m.mag_strength_std},
+          {"mag_strength_anomaly_variance", m.mag_strength_anomaly_variance},
+          {"gps_eph_nominal", m.gps_eph_nominal},
+          {"gps_accuracy_log_std", m.gps_accuracy_log_std},
+          {"gps_accuracy_anomaly_variance", m.gps_accuracy_anomaly_variance}}}}}};
   return document;
 }
 

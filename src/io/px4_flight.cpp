@@ -99,6 +99,8 @@ RecordedFlight read_px4_flight(const ULog& log) {
                                               "fix_type", "eph", "epv"});
     if (!gps) continue;
     const double angle_scale = degrees ? 1.0 : 1e-7, alt_scale = degrees ? 1.0 : 1e-3;
+    auto speed_accuracy = columns(log, topic, {"s_variance_m_s"});  // a std [m/s] despite its name
+    if (speed_accuracy && speed_accuracy->size() != gps->size()) speed_accuracy.reset();
     // The origin: the autopilot's when logged valid, else the first 3D fix.
     std::optional<std::array<double, 3>> origin;
     if (auto ref = columns(log, "vehicle_local_position", {"ref_lat", "ref_lon", "ref_alt", "xy_global"})) {
@@ -125,6 +127,7 @@ RecordedFlight read_px4_flight(const ULog& log) {
       s.velocity_valid = (*gps)(6, i) != 0.0 && s.velocity.allFinite();
       s.eph = (*gps)(8, i);
       s.epv = (*gps)(9, i);
+      if (speed_accuracy) s.sacc = (*speed_accuracy)(0, i);
       flight.gps.push_back(s);
     }
     flight.notes.push_back("GPS: " + topic);

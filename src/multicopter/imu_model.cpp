@@ -69,15 +69,36 @@ double heading_from_magnetometer(const Vector3& field, double roll, double pitch
   return wrap_to_pi(std::atan2(-level[1], level[0]) + declination);
 }
 
-ImuModel::ImuModel(const ImuModelSettings& settings) : settings_(settings) {
-  const double dt = settings.nominal_dt;
+auto ImuModel::process_noise_for(double dt) const -> StateCovariance {
+  const auto& s = settings_;
   Vector<kStateDim> q;
-  const double qp = settings.position_noise * settings.position_noise * dt;
-  const double qv = std::pow(settings.accel_noise * dt, 2);
-  const double qa = std::pow(settings.gyro_noise * dt, 2);
-  const double qb = settings.accel_bias_noise * settings.accel_bias_noise * dt;
+  const double qp = s.position_noise * s.position_noise * dt;
+  const double qv = std::pow(s.accel_noise * dt, 2);
+  const double qa = std::pow(s.gyro_noise * dt, 2);
+  const double qb = s.accel_bias_noise * s.accel_bias_noise * dt;
   q << qp, qp, qp, qv, qv, qv, qa, qa, qa, qb, qb, qb;
-  process_noise_ = q.asDiagonal();
+  return q.asDiagonal();
+}
+
+void ImuModel::set_step_length(double dt) { process_noise_ = process_noise_for(dt); }
+
+void ImuModel::set_gps_accuracy(double eph, double epv, double sacc) {
+  const auto& s = settings_;
+  auto variance = [](double nominal, double reported) {
+    const double sd = std::isfinite(reported) ? std::max(nominal, reported) : nominal;
+    return sd * sd;
+  };
+  const double h = variance(s.gps_horizontal_std, eph), v = variance(s.gps_vertical_std, epv),
+               w = variance(s.gps_velocity_std, sacc);
+  for (auto& observation : observations_) {
+    observation.R(kGpsN, kGpsN) = observation.R(kGpsE, kGpsE) = h;
+    observation.R(kGpsD, kGpsD) = v;
+    observation.R(kGpsVn, kGpsVn) = observation.R(kGpsVe, kGpsVe) = observation.R(kGpsVd, kGpsVd) = w;
+  }
+}
+
+ImuModel::ImuModel(const ImuModelSettings& settings) : settings_(settings) {
+  process_noise_ = process_noise_for(settings.nominal_dt);
 
   ObservationType healthy;
   healthy.H.setZero();
@@ -98,6 +119,8 @@ ImuModel::ImuModel(const ImuModelSettings& settings) : settings_(settings) {
     gps.anomaly_variance[i] =
         i <= kGpsD ? settings.gps_position_anomaly_variance : settings.gps_velocity_anomaly_variance;
   }
+  gps.suspect[kGpsAccuracy] = true;
+  gps.anomaly_variance[kGpsAccuracy] = settings.gps_accuracy_anomaly_variance;
   observations_[kGpsAnomaly] = gps;
   ObservationType baro = healthy;
   baro.suspect[kBaroD] = true;
@@ -106,6 +129,8 @@ ImuModel::ImuModel(const ImuModelSettings& settings) : settings_(settings) {
   ObservationType compass = healthy;
   compass.suspect[kHeading] = true;
   compass.anomaly_variance[kHeading] = settings.compass_anomaly_variance;
+  compass.suspect[kMagStrength] = true;
+  compass.anomaly_variance[kMagStrength] = settings.mag_strength_anomaly_variance;
   observations_[kCompassAnomaly] = compass;
 }
 
@@ -113,7 +138,7 @@ auto ImuModel::nominal_std() const -> Measurement {
   const auto& s = settings_;
   Measurement std_dev;
   std_dev << s.gps_horizontal_std, s.gps_horizontal_std, s.gps_vertical_std, s.gps_velocity_std, s.gps_velocity_std,
-      s.gps_velocity_std, s.baro_std, s.heading_std;
+      s.gps_velocity_std, s.baro_std, s.heading_std, s.mag_strength_std, s.gps_accuracy_log_std;
   return std_dev;
 }
 

@@ -6,6 +6,9 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <functional>
+#include <limits>
+#include <map>
 #include <filesystem>
 #include <random>
 #include <sstream>
@@ -166,6 +169,143 @@ double last_time(const std::string& csv) {
   return std::stod(last.substr(first_comma + 1, last.find(',', first_comma + 1) - first_comma - 1));
 }
 
+/// The columns of a flight.csv by name (empty cells: NaN).
+struct FlightCsv {
+  std::map<std::string, std::vector<double>> columns;
+  const std::vector<double>& operator[](const std::string& name) const {
+    const auto it = columns.find(name);
+    if (it == columns.end()) throw std::runtime_error("no column " + name);
+    return it->second;
+  }
+  std::size_t rows() const { return columns.empty() ? 0 : columns.begin()->second.size(); }
+};
+
+FlightCsv read_flight_csv(const std::string& path) {
+  std::istringstream in(testing::read_file(path));
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> names;
+  for (std::istringstream header(line); std::getline(header, line, ',');) names.push_back(line);
+  FlightCsv csv;
+  while (std::getline(in, line)) {
+    std::istringstream row(line);
+    std::string cell;
+    for (const auto& name : names) {
+      std::getline(row, cell, ',');
+      double value = std::numeric_limits<double>::quiet_NaN();
+      if (!cell.empty() && (std::isdigit(static_cast<unsigned char>(cell[0])) || cell[0] == '-' || cell[0] == '.'))
+        value = std::stod(cell);
+      csv.columns[name].push_back(value);
+    }
+  }
+  return csv;
+}
+
+/// Runs `evaluate` on a shared log into `dir`/out and reads its flight.csv.
+FlightCsv evaluate_log(const std::string& path, const testing::TemporaryDirectory& dir, const std::string& extra = "") {
+  const auto result =
+      testing::run_cli("evaluate --input '" + path + "' --out '" + dir.file("out") + "' --no-figures " + extra);
+  EXPECT_EQ(result.exit_code, 0) << result.output;
+  return read_flight_csv(dir.file("out/flight.csv"));
+}
+
+double fraction(const std::vector<double>& values, const std::function<bool(double)>& predicate,
+                const std::function<bool(std::size_t)>& where = [](std::size_t) { return true; }) {
+  long count = 0, hits = 0;
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    if (!where(i)) continue;
+    ++count;
+    hits += predicate(values[i]);
+  }
+  return count ? static_cast<double>(hits) / count : std::numeric_limits<double>::quiet_NaN();
+}
+
+// Issue 7's must-shows on the shared logs (docs/real-flights.md, "Results"). The numbers they
+// assert were measured with the defaults, which were partly tuned on these same logs.
+TEST(EvaluateUlog, CleanMissionIsJudgedHealthyNearlyAllTheTime) {
+  REQUIRE_FLIGHTLOG(path, "px4_fmuv3_quad_mission_rtl.ulg");
+  testing::TemporaryDirectory dir;
+  const FlightCsv csv = evaluate_log(path, dir);
+  ASSERT_EQ(csv.rows(), 341u);
+  const auto is = [](int id) { return [id](double v) { return v == id; }; };
+  EXPECT_GE(fraction(csv["mode_id"], is(1)), 0.97);
+  EXPECT_LT(fraction(csv["mode_id"], is(2)), 0.01);  // no GPS false alarm at the far turn
+  EXPECT_EQ(fraction(csv["mode_id"], is(4)), 0.0);
+  // No test ratio of ours above 1 on this clean flight (the autopilot's stay <= 0.13).
+  for (const char* ratio : {"test_ratio_gps_pos", "test_ratio_gps_vel", "test_ratio_baro", "test_ratio_mag",
+                            "test_ratio_mag_strength", "test_ratio_gps_accuracy"})
+    EXPECT_EQ(fraction(csv[ratio], [](double v) { return v > 1.0; }), 0.0) << ratio;
+  // What made the difference: the process noise for each step's own length. With the noise of
+  // the median step (0.1 s) on the 0.2-0.4 s gaps of this 8.6 Hz IMU, the far turn is a false
+  // GPS anomaly again.
+  testing::TemporaryDirectory other;
+  const FlightCsv fixed_q = evaluate_log(path, other, "--set noise_scales_with_step=0");
+  EXPECT_LT(fraction(fixed_q["mode_id"], is(1)), 0.95);
+}
+
+TEST(EvaluateUlog, GpsRejectedLogIsAGpsAnomalyWhereTheAutopilotsChecksFailedAndAfter) {
+  REQUIRE_FLIGHTLOG(path, "px4_fmuv5_quad_hops_gps_rejected.ulg");
+  testing::TemporaryDirectory dir;
+  const FlightCsv csv = evaluate_log(path, dir);
+  const auto& flags = csv["px4_gps_check_fail_flags"];
+  const auto checks_failed = [&](std::size_t i) { return !std::isnan(flags[i]) && flags[i] != 0.0; };
+  const auto checks_passed = [&](std::size_t i) { return !std::isnan(flags[i]) && flags[i] == 0.0; };
+  // The autopilot's check-fail period (3.27-6.48 s in the log, taken from its own flags here).
+  const double failed_steps = fraction(flags, [](double) { return true; }, checks_failed);
+  ASSERT_GT(failed_steps, 0.0);
+  EXPECT_GE(fraction(csv["mode_id"], [](double v) { return v == 2; }, checks_failed), 0.9);
+  double mu_sum = 0.0;
+  long n = 0;
+  for (std::size_t i = 0; i < csv.rows(); ++i)
+    if (checks_failed(i)) mu_sum += csv["mu_2"][i], ++n;
+  EXPECT_GT(mu_sum / n, 0.9);
+  // After the flags cleared the autopilot still never fused GPS; we keep the GPS status.
+  EXPECT_GE(fraction(csv["mode_id"], [](double v) { return v == 2; }, checks_passed), 0.9);
+  // The receiver-accuracy ratio crosses 1 at PX4's EKF2_REQ_EPH (3 m): on the fixes while the
+  // horizontal-accuracy bit (8) of the autopilot's flags was set.
+  const auto& accuracy = csv["test_ratio_gps_accuracy"];
+  const auto hacc_failed = [&](std::size_t i) {
+    return !std::isnan(accuracy[i]) && checks_failed(i) && (static_cast<long>(flags[i]) & 8) != 0;
+  };
+  EXPECT_GE(fraction(accuracy, [](double v) { return v > 1.0; }, hacc_failed), 0.8);
+  // Without the receiver's accuracy (the evaluation before it was used) the check-fail period
+  // is judged healthy.
+  testing::TemporaryDirectory other;
+  const FlightCsv blind = evaluate_log(path, other, "--set use_gps_accuracy=0 --set gps_noise_from_receiver=0");
+  EXPECT_LT(fraction(blind["mode_id"], [](double v) { return v == 2; }, checks_failed), 0.1);
+}
+
+TEST(EvaluateUlog, OctocopterMagnetometerDisturbanceShowsInTheCompassStatusAtHighThrust) {
+  for (const std::string name : {"px4_cubeorange_octo_flight_kill.ulg", "px4_cubeorange_octo_lowbatt_failsafe_kill.ulg"}) {
+    REQUIRE_FLIGHTLOG(path, name);
+    testing::TemporaryDirectory dir;
+    const FlightCsv csv = evaluate_log(path, dir);
+    const auto& strength = csv["test_ratio_mag_strength"];
+    EXPECT_GE(fraction(strength, [](double v) { return v > 1.0; }, [&](std::size_t i) { return !std::isnan(strength[i]); }),
+              0.1) << name;
+    // Collective thrust (vehicle_thrust_setpoint, -z) at each step: the compass status comes
+    // with thrust, never near idle.
+    const auto thrust = io::read_ulog(path).series("vehicle_thrust_setpoint", 0, "xyz[2]");
+    ASSERT_TRUE(thrust.has_value());
+    std::vector<double> at_step(csv.rows());
+    for (std::size_t i = 0, j = 0; i < csv.rows(); ++i) {
+      while (j + 1 < thrust->timestamps.size() && thrust->timestamps[j + 1] * 1e-6 <= csv["t"][i]) ++j;
+      at_step[i] = -thrust->values[j];
+    }
+    const auto compass = [](double v) { return v == 4; };
+    const double high = fraction(csv["mode_id"], compass, [&](std::size_t i) { return at_step[i] > 0.5; });
+    const double idle = fraction(csv["mode_id"], compass, [&](std::size_t i) { return at_step[i] < 0.3; });
+    EXPECT_GE(high, 0.05) << name;
+    EXPECT_LT(idle, 0.01) << name;
+    EXPECT_GE(fraction(csv["mode_id"], compass), 0.05) << name;
+  }
+  // Not on the clean quad mission, whose field strength is steady (std 1.7% of |B|).
+  REQUIRE_FLIGHTLOG(clean, "px4_fmuv3_quad_mission_rtl.ulg");
+  testing::TemporaryDirectory dir;
+  const FlightCsv csv = evaluate_log(clean, dir);
+  EXPECT_EQ(fraction(csv["mode_id"], [](double v) { return v == 4; }), 0.0);
+}
+
 TEST(EvaluateUlog, CleanMissionIsJudgedHealthyMostOfTheTime) {
   REQUIRE_FLIGHTLOG(path, "px4_fmuv3_quad_mission_rtl.ulg");
   testing::TemporaryDirectory dir;
@@ -182,17 +322,6 @@ TEST(EvaluateUlog, CleanMissionIsJudgedHealthyMostOfTheTime) {
   ASSERT_NE(at, std::string::npos) << summary;
   EXPECT_GT(std::stod(summary.substr(at + 10)), 0.8) << summary;
   EXPECT_NEAR(last_time(csv), 5120.45, 0.05);  // the last sensor_combined sample
-}
-
-TEST(EvaluateUlog, GpsRejectedLogIsJudgedAGpsAnomalyWhileTheAutopilotRejectedIt) {
-  REQUIRE_FLIGHTLOG(path, "px4_fmuv5_quad_hops_gps_rejected.ulg");
-  testing::TemporaryDirectory dir;
-  const auto result = testing::run_cli("evaluate --input '" + path + "' --out '" + dir.file("out") + "' --no-figures");
-  ASSERT_EQ(result.exit_code, 0) << result.output;
-  const std::string summary = testing::read_file(dir.file("out/summary.json"));
-  const auto at = summary.find("\"gps\":", summary.find("time_fraction_recognised"));
-  ASSERT_NE(at, std::string::npos) << summary;
-  EXPECT_GT(std::stod(summary.substr(at + 6)), 0.1) << summary;
 }
 
 TEST(EvaluateUlog, LogCutInTheMiddleIsEvaluatedUpToTheCut) {

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <random>
 
@@ -142,12 +143,14 @@ TEST(ImuModel, ModesDistrustTheirSensorsRows) {
   const ImuModel model;
   EXPECT_FALSE(model.observation(kHealthy).suspect.any());
   const auto& gps = model.observation(kGpsAnomaly).suspect;
-  for (int i = 0; i < ImuModel::kMeasurementDim; ++i) EXPECT_EQ(gps[i], i <= kGpsVd) << i;
+  for (int i = 0; i < ImuModel::kMeasurementDim; ++i) EXPECT_EQ(gps[i], i <= kGpsVd || i == kGpsAccuracy) << i;
   EXPECT_EQ(model.observation(kBaroAnomaly).suspect.count(), 1);
   EXPECT_TRUE(model.observation(kBaroAnomaly).suspect[kBaroD]);
-  EXPECT_EQ(model.observation(kCompassAnomaly).suspect.count(), 1);
+  EXPECT_EQ(model.observation(kCompassAnomaly).suspect.count(), 2);
   EXPECT_TRUE(model.observation(kCompassAnomaly).suspect[kHeading]);
+  EXPECT_TRUE(model.observation(kCompassAnomaly).suspect[kMagStrength]);
   EXPECT_TRUE(model.observation(kHealthy).angular[kHeading]);
+  EXPECT_EQ(model.observation(kHealthy).angular.count(), 1);
   // H picks p, v, p_D and psi.
   ImuModel::State x;
   for (int i = 0; i < ImuModel::kStateDim; ++i) x[i] = i + 1;
@@ -156,6 +159,14 @@ TEST(ImuModel, ModesDistrustTheirSensorsRows) {
   EXPECT_EQ(y[kGpsVd], 6);
   EXPECT_EQ(y[kBaroD], 3);
   EXPECT_EQ(y[kHeading], 9);
+  // The field-strength and receiver-accuracy rows are evidence only: zero H rows, so no
+  // update can move the state through them.
+  EXPECT_TRUE(model.observation(kHealthy).H.row(kMagStrength).isZero());
+  EXPECT_TRUE(model.observation(kHealthy).H.row(kGpsAccuracy).isZero());
+  const ImuModelSettings s;
+  EXPECT_DOUBLE_EQ(model.observation(kHealthy).R(kMagStrength, kMagStrength), s.mag_strength_std * s.mag_strength_std);
+  EXPECT_DOUBLE_EQ(model.observation(kGpsAnomaly).anomaly_variance[kGpsAccuracy], s.gps_accuracy_anomaly_variance);
+  EXPECT_DOUBLE_EQ(model.observation(kCompassAnomaly).anomaly_variance[kMagStrength], s.mag_strength_anomaly_variance);
 }
 
 TEST(ImuModel, TransitionMatrixFollowsTheRatesForTheStep) {
@@ -170,6 +181,55 @@ TEST(ImuModel, TransitionMatrixFollowsTheRatesForTheStep) {
   EXPECT_NEAR(model.initial_probabilities().sum(), 1.0, 1e-15);
   // Process noise scales with the step: Q_v = (accel_noise dt)^2.
   EXPECT_NEAR(model.process_noise(0)(kVn, kVn), std::pow(settings.accel_noise * 0.2, 2), 1e-15);
+}
+
+TEST(ImuModel, GpsNoiseIsTheReceiversAccuracyWhenWorseThanNominal) {
+  ImuModel model;
+  const ImuModelSettings s;
+  model.set_gps_accuracy(3.0, 0.2, std::numeric_limits<double>::quiet_NaN());
+  for (int mode = 0; mode < ImuModel::kModeCount; ++mode) {
+    const auto& R = model.observation(mode).R;
+    EXPECT_DOUBLE_EQ(R(kGpsN, kGpsN), 9.0) << mode;  // eph 3 m > 0.7 m
+    EXPECT_DOUBLE_EQ(R(kGpsE, kGpsE), 9.0) << mode;
+    EXPECT_DOUBLE_EQ(R(kGpsD, kGpsD), s.gps_vertical_std * s.gps_vertical_std) << mode;  // epv below nominal
+    EXPECT_DOUBLE_EQ(R(kGpsVn, kGpsVn), s.gps_velocity_std * s.gps_velocity_std) << mode;  // no sacc
+    EXPECT_DOUBLE_EQ(R(kBaroD, kBaroD), s.baro_std * s.baro_std) << mode;  // other rows untouched
+  }
+  EXPECT_DOUBLE_EQ(model.observation(kGpsAnomaly).anomaly_variance[kGpsN], s.gps_position_anomaly_variance);
+}
+
+TEST(ImuModel, ProcessNoiseFollowsTheStepLengthItIsSetFor) {
+  // A held input sample with error e moves v by e dt: variance (sigma dt)^2, quadratic in dt;
+  // the position and bias random walks are linear in dt. Checked against a Monte Carlo of the
+  // transition itself for the velocity (the sample error drawn, the state propagated).
+  ImuModelSettings settings;
+  settings.nominal_dt = 0.1;
+  ImuModel model(settings);
+  for (const double dt : {0.05, 0.1, 0.4}) {
+    model.set_step_length(dt);
+    const auto& Q = model.process_noise(kHealthy);
+    EXPECT_NEAR(Q(kVd, kVd), std::pow(settings.accel_noise * dt, 2), 1e-15) << dt;
+    EXPECT_NEAR(Q(kYaw, kYaw), std::pow(settings.gyro_noise * dt, 2), 1e-15) << dt;
+    EXPECT_NEAR(Q(kPn, kPn), settings.position_noise * settings.position_noise * dt, 1e-15) << dt;
+    EXPECT_NEAR(Q(kBx, kBx), settings.accel_bias_noise * settings.accel_bias_noise * dt, 1e-15) << dt;
+    EXPECT_TRUE((Q - model.process_noise_for(dt)).isZero()) << dt;
+
+    std::mt19937 rng(5);
+    std::normal_distribution<double> e(0.0, settings.accel_noise);
+    ImuInput u;
+    u.dt = dt;
+    const ImuModel::State x = ImuModel::State::Zero();
+    const double mean_vd = model.transition(kHealthy, x, u)[kVd];
+    double sum2 = 0.0;
+    const int n = 20000;
+    for (int k = 0; k < n; ++k) {
+      ImuInput noisy = u;
+      noisy.specific_force[2] += e(rng);
+      const double d = model.transition(kHealthy, x, noisy)[kVd] - mean_vd;
+      sum2 += d * d;
+    }
+    EXPECT_NEAR(sum2 / n / Q(kVd, kVd), 1.0, 0.04) << dt;  // 4 standard errors at n = 20000
+  }
 }
 
 }  // namespace

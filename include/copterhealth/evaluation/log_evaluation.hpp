@@ -24,7 +24,17 @@ inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 /// NED frame [m] whose origin the reader chose (RecordedFlight::notes says which).
 struct RecordedFlight {
   struct Imu { double t; Vector3 specific_force; Vector3 angular_rate; };
-  struct Gps { double t; Vector3 position; Vector3 velocity; bool velocity_valid; double eph; double epv; };
+  /// eph, epv, sacc: the receiver's own accuracy estimates (horizontal, vertical position [m],
+  /// speed [m/s], standard deviations); NaN when the log has none.
+  struct Gps {
+    double t;
+    Vector3 position;
+    Vector3 velocity;
+    bool velocity_valid;
+    double eph;
+    double epv;
+    double sacc = kNaN;
+  };
   struct Scalar { double t; double value; };
   struct Triple { double t; Vector3 value; };  // NaN components allowed where stated
   struct AutopilotStatus {                     // the autopilot's own innovation checks
@@ -53,6 +63,11 @@ struct TestRatioGates {
   double gps_velocity = 5.0;
   double baro = 5.0;
   double heading = 2.6;
+  /// Ours, not PX4's (it has no such ratios): the field-strength row crosses 1 at a change of
+  /// |B| by 3 mag_strength_std; the accuracy row at eph = 0.7 m * exp(4 * 0.36) = 3.0 m, PX4's
+  /// EKF2_REQ_EPH default (the autopilot's pre-flight horizontal accuracy check).
+  double mag_strength = 3.0;
+  double gps_accuracy = 4.0;
 };
 
 struct LogEvaluationSettings {
@@ -72,7 +87,21 @@ struct LogEvaluationSettings {
   /// Level the magnetometer with the autopilot's roll and pitch (vehicle_attitude, when a
   /// sample is at most 0.5 s old) instead of our estimate's: a log's IMU may be logged at a few
   /// Hz only, and our roll and pitch then carry errors of 0.1-0.2 rad (docs/real-flights.md).
-  bool tilt_from_autopilot = true;  // replaces RecordedFlight::declination
+  bool tilt_from_autopilot = true;
+  /// Q of each step for that step's own length (ImuModel::set_step_length); off: every step
+  /// gets the Q of the median step (the evaluation before this was added).
+  bool noise_scales_with_step = true;
+  /// The field-strength row (compass status) and the receiver-accuracy row (GPS status); off:
+  /// those rows are never filled (no reading), as before they were added.
+  bool use_mag_strength = true;
+  /// The GPS rows' noise from the receiver's own accuracy (as PX4's EKF does): std =
+  /// max(nominal, eph) horizontally, max(nominal, epv) vertically, max(nominal, sacc) for the
+  /// velocity. Off: always the nominal std (the model settings).
+  bool gps_noise_from_receiver = true;
+  bool use_gps_accuracy = true;
+  /// B_ref of the field-strength row: the mean |B| of the first this many magnetometer
+  /// readings from the start of the evaluation.
+  int mag_reference_samples = 5;
 };
 
 /// What one step gives the output (flight.csv, docs/formats.md "flight.csv of a log").
@@ -86,10 +115,12 @@ struct LogStep {
   double H = 1.0, H_threshold = 1.0;
   Vector3 reference;                        // pM
   std::string reference_source;             // per axis: S setpoint, A autopilot estimate, H hold
-  std::array<double, 8> y{};                // the step's readings (NaN: none)
+  std::array<double, multicopter::imu::kMeasurementDim> y{};  // the step's readings (NaN: none)
   // Test ratios (NaN: no reading this step): GPS horizontal position (max of N, E), GPS
-  // velocity (max of N, E, D), GPS height (D), barometer, heading.
+  // velocity (max of N, E, D), GPS height (D), barometer, heading, field strength, receiver
+  // accuracy (the last two: ours, no PX4 counterpart).
   double tr_gps_pos = kNaN, tr_gps_vel = kNaN, tr_gps_hgt = kNaN, tr_baro = kNaN, tr_mag = kNaN;
+  double tr_mag_strength = kNaN, tr_gps_accuracy = kNaN;
   RecordedFlight::AutopilotStatus autopilot;  // the latest logged values (NaN before any)
   Vector3 autopilot_position = Vector3::Constant(kNaN);
 };
@@ -102,8 +133,9 @@ struct LogSummary {
   std::array<double, 5> time_fraction_recognised{};  // none, healthy, GPS, baro, compass
   std::array<double, 4> mean_mu{};
   double mean_H = 0.0;
-  std::array<double, 5> max_test_ratio{};            // gps_pos, gps_vel, gps_hgt, baro, mag
-  std::array<double, 5> fraction_test_ratio_above_1{};
+  double mag_reference = 0.0;                         // B_ref of the field-strength row [gauss]
+  std::array<double, 7> max_test_ratio{};  // gps_pos, gps_vel, gps_hgt, baro, mag, mag_strength, gps_accuracy
+  std::array<double, 7> fraction_test_ratio_above_1{};
   std::string reference_sources;                      // e.g. "SSS 80%, AAA 20%"
   std::vector<std::string> notes;
 };

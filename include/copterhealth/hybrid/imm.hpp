@@ -133,6 +133,10 @@ class Imm {
   FilterStatus status() const { return status_; }
   const ImmOptions& options() const { return options_; }
   const Model& model() const { return model_; }
+  /// The model, to change between steps: a model whose noise depends on the step (a step
+  /// length that varies, a sensor's own accuracy report) is updated here before step().
+  /// Its sizes and mode count must not change.
+  Model& model() { return model_; }
   int mode_count() const { return mode_count_; }
 
  private:

@@ -12,15 +12,25 @@
 //             v' = v + (R(phi, theta, psi) (f_b - b) + g e_D) dt
 //             b' = b (random walk)
 //             [phi theta psi]' = [phi theta psi] + E(phi, theta) w_b dt   (Euler-rate matrix)
-//   y = [gps_N gps_E gps_D  gps_vN gps_vE gps_vD  baro_D  heading]: y = H x + v, H selecting
-//       p, v, p_D and psi. The barometer row is the barometric altitude turned into a down
-//       position (offset fixed at the start); the heading row is the magnetometer's heading,
-//       tilt-compensated with the attitude (heading_from_magnetometer below), and is angular.
+//   y = [gps_N gps_E gps_D  gps_vN gps_vE gps_vD  baro_D  heading  mag_strength  gps_accuracy]:
+//       y = H x + v, H selecting p, v, p_D and psi. The barometer row is the barometric altitude
+//       turned into a down position (offset fixed at the start); the heading row is the
+//       magnetometer's heading, tilt-compensated with the attitude (heading_from_magnetometer
+//       below), and is angular. The last two rows do not depend on the state (their H rows are
+//       zero, so they never move it): they are evidence about the sensors' status only.
+//       mag_strength = |B| / B_ref - 1, the relative change of the field's magnitude from a
+//       reference (the evaluation's: the first reading); gps_accuracy = ln(eph / eph_nominal),
+//       the receiver's own reported horizontal accuracy against a nominal one.
 //
-// Modes (the paper's statuses): 0 healthy, 1 GPS anomaly (the six GPS rows suspect), 2 baro
-// anomaly (the baro row), 3 compass anomaly (the heading row). A NaN entry of y is "no reading
-// this step": the sensors run at different rates and each step carries only the readings that
-// arrived since the previous step.
+// Modes (the paper's statuses): 0 healthy, 1 GPS anomaly (the six GPS rows and the accuracy
+// row suspect), 2 baro anomaly (the baro row), 3 compass anomaly (heading and field strength).
+// A NaN entry of y is "no reading this step": the sensors run at different rates and each step
+// carries only the readings that arrived since the previous step.
+//
+// The process noise is that of one step of length dt (set_step_length): the logged IMU sample
+// is a short average held over the whole step, so its error e moves the velocity by e dt and
+// the attitude by e_gyro dt, with variance (sigma dt)^2, while the position and bias random
+// walks grow as dt. A log's IMU steps vary (0.1-0.4 s on a slowly logged IMU).
 //
 // Every number here (noises, anomaly variances, mode rates, g) is our choice, not the paper's:
 // ImuModelSettings holds them with their defaults (docs/real-flights.md, "Model and defaults").
@@ -34,10 +44,12 @@ namespace copterhealth::multicopter {
 
 namespace imu {
 inline constexpr int kStateDim = 12;
-inline constexpr int kMeasurementDim = 8;
+inline constexpr int kMeasurementDim = 10;
 inline constexpr int kModeCount = 4;
 enum StateIndex : int { kPn = 0, kPe, kPd, kVn, kVe, kVd, kRoll, kPitch, kYaw, kBx, kBy, kBz };
-enum MeasurementIndex : int { kGpsN = 0, kGpsE, kGpsD, kGpsVn, kGpsVe, kGpsVd, kBaroD, kHeading };
+enum MeasurementIndex : int {
+  kGpsN = 0, kGpsE, kGpsD, kGpsVn, kGpsVe, kGpsVd, kBaroD, kHeading, kMagStrength, kGpsAccuracy
+};
 enum Mode : int { kHealthy = 0, kGpsAnomaly = 1, kBaroAnomaly = 2, kCompassAnomaly = 3 };
 }  // namespace imu
 
@@ -68,13 +80,20 @@ struct ImuModelSettings {
   double gps_velocity_anomaly_variance = 4.0;   // [(m/s)^2]
   double baro_anomaly_variance = 25.0;          // [m^2]
   double compass_anomaly_variance = 1.0;        // [rad^2]
+  // Magnetic field strength row: y = |B| / B_ref - 1 (dimensionless).
+  double mag_strength_std = 0.03;               // healthy std of the relative change
+  double mag_strength_anomaly_variance = 0.04;  // V of the compass anomaly on that row ((20%)^2)
+  // Receiver accuracy row: y = ln(eph / gps_eph_nominal).
+  double gps_eph_nominal = 0.7;                 // [m] the eph of a good fix
+  double gps_accuracy_log_std = 0.36;           // healthy std of ln(eph / gps_eph_nominal)
+  double gps_accuracy_anomaly_variance = 4.0;   // V of the GPS anomaly on that row
   // Mode switching as rates [1/s] (turned into a per-step matrix for the step length).
   double anomaly_onset_rate = 0.01;    // healthy -> each anomaly status
   double anomaly_recovery_rate = 0.5;  // anomaly -> healthy
   double anomaly_switch_rate = 0.01;   // anomaly -> each other anomaly
   double initial_healthy_probability = 0.97;  // mu(0) of healthy; the rest split equally
-  /// The nominal step length [s] the process noise Q and Pi are computed for (the IMU's
-  /// median logged interval; process_noise(mode) cannot depend on the step's own dt).
+  /// The nominal step length [s] Pi is computed for and the process noise Q until
+  /// set_step_length() is called (the IMU's median logged interval).
   double nominal_dt = 0.01;
 };
 
@@ -108,6 +127,14 @@ class ImuModel {
   /// diagonal takes the rest. And mu(0).
   ModeMatrix transition_matrix() const;
   ModeVector initial_probabilities() const;
+  /// Q for a step of length dt [s] (the filters read process_noise(mode), which cannot see the
+  /// step's input: the evaluation calls this before each step, through Imm::model()).
+  void set_step_length(double dt);
+  /// R of the GPS rows in every mode from the receiver's reported accuracy (standard
+  /// deviations; NaN: none): max(nominal, reported) per row. The nominal stds are the settings'.
+  void set_gps_accuracy(double eph, double epv, double sacc);
+  /// Q for a step of length dt, without changing the model.
+  StateCovariance process_noise_for(double dt) const;
   /// sqrt of diag R of the healthy mode (the nominal measurement standard deviations).
   Measurement nominal_std() const;
   const ImuModelSettings& settings() const { return settings_; }
