@@ -11,6 +11,7 @@
 #include <Eigen/Geometry>
 
 #include "copterhealth/core/angle.hpp"
+#include "copterhealth/hybrid/imm.hpp"
 #include "copterhealth/multicopter/imu_model.hpp"
 #include "support/finite_difference.hpp"
 
@@ -181,6 +182,46 @@ TEST(ImuModel, TransitionMatrixFollowsTheRatesForTheStep) {
   EXPECT_NEAR(model.initial_probabilities().sum(), 1.0, 1e-15);
   // Process noise scales with the step: Q_v = (accel_noise dt)^2.
   EXPECT_NEAR(model.process_noise(0)(kVn, kVn), std::pow(settings.accel_noise * 0.2, 2), 1e-15);
+}
+
+/// N(y; 0, variance).
+double normal_density(double y, double variance) {
+  return std::exp(-0.5 * y * y / variance) / std::sqrt(2.0 * std::numbers::pi * variance);
+}
+
+TEST(ImuModel, EvidenceRowsMoveOnlyTheModeProbabilitiesByTheirLikelihoodRatio) {
+  // One IMM step whose only readings are the two evidence rows: the state must not move, and
+  // the mode probabilities must be mu_j ∝ (Pi^T mu0)_j N(y; 0, sigma^2 + V_j) per row
+  // (Table 2 step 3.2 with the discard policy's likelihood), derived here by hand.
+  ImuModelSettings settings;
+  settings.nominal_dt = 0.1;
+  const ImuModel model(settings);
+  ImuModel::State x0 = ImuModel::State::Zero();
+  x0[kPd] = -5.0;
+  const ImuModel::StateCovariance P0 = ImuModel::StateCovariance::Identity() * 0.25;
+  hybrid::Imm<ImuModel> imm(model, hybrid::classic_imm_options(), model.transition_matrix(),
+                            model.initial_probabilities(), x0, P0);
+  ImuInput u;
+  u.dt = 0.0;  // no motion, no process noise in the prediction
+  u.specific_force = Vector3(0, 0, -settings.g);
+  ImuModel::Measurement y = ImuModel::Measurement::Constant(std::numeric_limits<double>::quiet_NaN());
+  y[kMagStrength] = -0.08;  // |B| 8% below B_ref
+  y[kGpsAccuracy] = 1.6;    // eph = 0.7 e^1.6 = 3.5 m
+  ASSERT_EQ(imm.step(u, y), hybrid::FilterStatus::ok);
+  EXPECT_LT((imm.mean() - x0).cwiseAbs().maxCoeff(), 1e-12);
+
+  const double vm = settings.mag_strength_std * settings.mag_strength_std;
+  const double va = settings.gps_accuracy_log_std * settings.gps_accuracy_log_std;
+  const auto predicted = (model.transition_matrix().transpose() * model.initial_probabilities()).eval();
+  std::array<double, 4> posterior{};
+  for (int j = 0; j < 4; ++j) {
+    const double mag_variance = vm + (j == kCompassAnomaly ? settings.mag_strength_anomaly_variance : 0.0);
+    const double acc_variance = va + (j == kGpsAnomaly ? settings.gps_accuracy_anomaly_variance : 0.0);
+    posterior[j] = predicted[j] * normal_density(y[kMagStrength], mag_variance) * normal_density(y[kGpsAccuracy], acc_variance);
+  }
+  const double total = posterior[0] + posterior[1] + posterior[2] + posterior[3];
+  for (int j = 0; j < 4; ++j) EXPECT_NEAR(imm.mode_probabilities()[j], posterior[j] / total, 1e-12) << j;
+  EXPECT_GT(imm.mode_probabilities()[kGpsAnomaly], imm.mode_probabilities()[kHealthy]);
 }
 
 TEST(ImuModel, GpsNoiseIsTheReceiversAccuracyWhenWorseThanNominal) {
