@@ -2,7 +2,7 @@
 // "Topic mapping"). Across firmware versions:
 //   IMU           sensor_combined (gyro_rad, accelerometer_m_s2)
 //   GPS           vehicle_gps_position, else sensor_gps (lat/lon/alt or *_deg/altitude_msl_m,
-//                 vel_*_m_s, eph, epv, fix_type >= 3 only)
+//                 vel_*_m_s, eph, epv, s_variance_m_s when logged, fix_type >= 3 only)
 //   barometer     vehicle_air_data.baro_alt_meter, else sensor_baro.pressure (ISA altitude),
 //                 else sensor_combined.baro_alt_meter (2016 firmware)
 //   magnetometer  vehicle_magnetometer.magnetometer_ga, else sensor_mag x/y/z (raw, not
