@@ -4,12 +4,14 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <random>
 
 #include <Eigen/Geometry>
 
 #include "copterhealth/core/angle.hpp"
+#include "copterhealth/hybrid/imm.hpp"
 #include "copterhealth/multicopter/imu_model.hpp"
 #include "support/finite_difference.hpp"
 
@@ -142,12 +144,14 @@ TEST(ImuModel, ModesDistrustTheirSensorsRows) {
   const ImuModel model;
   EXPECT_FALSE(model.observation(kHealthy).suspect.any());
   const auto& gps = model.observation(kGpsAnomaly).suspect;
-  for (int i = 0; i < ImuModel::kMeasurementDim; ++i) EXPECT_EQ(gps[i], i <= kGpsVd) << i;
+  for (int i = 0; i < ImuModel::kMeasurementDim; ++i) EXPECT_EQ(gps[i], i <= kGpsVd || i == kGpsAccuracy) << i;
   EXPECT_EQ(model.observation(kBaroAnomaly).suspect.count(), 1);
   EXPECT_TRUE(model.observation(kBaroAnomaly).suspect[kBaroD]);
-  EXPECT_EQ(model.observation(kCompassAnomaly).suspect.count(), 1);
+  EXPECT_EQ(model.observation(kCompassAnomaly).suspect.count(), 2);
   EXPECT_TRUE(model.observation(kCompassAnomaly).suspect[kHeading]);
+  EXPECT_TRUE(model.observation(kCompassAnomaly).suspect[kMagStrength]);
   EXPECT_TRUE(model.observation(kHealthy).angular[kHeading]);
+  EXPECT_EQ(model.observation(kHealthy).angular.count(), 1);
   // H picks p, v, p_D and psi.
   ImuModel::State x;
   for (int i = 0; i < ImuModel::kStateDim; ++i) x[i] = i + 1;
@@ -156,6 +160,14 @@ TEST(ImuModel, ModesDistrustTheirSensorsRows) {
   EXPECT_EQ(y[kGpsVd], 6);
   EXPECT_EQ(y[kBaroD], 3);
   EXPECT_EQ(y[kHeading], 9);
+  // The field-strength and receiver-accuracy rows are evidence only: zero H rows, so no
+  // update can move the state through them.
+  EXPECT_TRUE(model.observation(kHealthy).H.row(kMagStrength).isZero());
+  EXPECT_TRUE(model.observation(kHealthy).H.row(kGpsAccuracy).isZero());
+  const ImuModelSettings s;
+  EXPECT_DOUBLE_EQ(model.observation(kHealthy).R(kMagStrength, kMagStrength), s.mag_strength_std * s.mag_strength_std);
+  EXPECT_DOUBLE_EQ(model.observation(kGpsAnomaly).anomaly_variance[kGpsAccuracy], s.gps_accuracy_anomaly_variance);
+  EXPECT_DOUBLE_EQ(model.observation(kCompassAnomaly).anomaly_variance[kMagStrength], s.mag_strength_anomaly_variance);
 }
 
 TEST(ImuModel, TransitionMatrixFollowsTheRatesForTheStep) {
@@ -170,6 +182,95 @@ TEST(ImuModel, TransitionMatrixFollowsTheRatesForTheStep) {
   EXPECT_NEAR(model.initial_probabilities().sum(), 1.0, 1e-15);
   // Process noise scales with the step: Q_v = (accel_noise dt)^2.
   EXPECT_NEAR(model.process_noise(0)(kVn, kVn), std::pow(settings.accel_noise * 0.2, 2), 1e-15);
+}
+
+/// N(y; 0, variance).
+double normal_density(double y, double variance) {
+  return std::exp(-0.5 * y * y / variance) / std::sqrt(2.0 * std::numbers::pi * variance);
+}
+
+TEST(ImuModel, EvidenceRowsMoveOnlyTheModeProbabilitiesByTheirLikelihoodRatio) {
+  // One IMM step whose only readings are the two evidence rows: the state must not move, and
+  // the mode probabilities must be mu_j ∝ (Pi^T mu0)_j N(y; 0, sigma^2 + V_j) per row
+  // (Table 2 step 3.2 with the discard policy's likelihood), derived here by hand.
+  ImuModelSettings settings;
+  settings.nominal_dt = 0.1;
+  const ImuModel model(settings);
+  ImuModel::State x0 = ImuModel::State::Zero();
+  x0[kPd] = -5.0;
+  const ImuModel::StateCovariance P0 = ImuModel::StateCovariance::Identity() * 0.25;
+  hybrid::Imm<ImuModel> imm(model, hybrid::classic_imm_options(), model.transition_matrix(),
+                            model.initial_probabilities(), x0, P0);
+  ImuInput u;
+  u.dt = 0.0;  // no motion, no process noise in the prediction
+  u.specific_force = Vector3(0, 0, -settings.g);
+  ImuModel::Measurement y = ImuModel::Measurement::Constant(std::numeric_limits<double>::quiet_NaN());
+  y[kMagStrength] = -0.08;  // |B| 8% below B_ref
+  y[kGpsAccuracy] = 1.6;    // eph = 0.7 e^1.6 = 3.5 m
+  ASSERT_EQ(imm.step(u, y), hybrid::FilterStatus::ok);
+  EXPECT_LT((imm.mean() - x0).cwiseAbs().maxCoeff(), 1e-12);
+
+  const double vm = settings.mag_strength_std * settings.mag_strength_std;
+  const double va = settings.gps_accuracy_log_std * settings.gps_accuracy_log_std;
+  const auto predicted = (model.transition_matrix().transpose() * model.initial_probabilities()).eval();
+  std::array<double, 4> posterior{};
+  for (int j = 0; j < 4; ++j) {
+    const double mag_variance = vm + (j == kCompassAnomaly ? settings.mag_strength_anomaly_variance : 0.0);
+    const double acc_variance = va + (j == kGpsAnomaly ? settings.gps_accuracy_anomaly_variance : 0.0);
+    posterior[j] = predicted[j] * normal_density(y[kMagStrength], mag_variance) * normal_density(y[kGpsAccuracy], acc_variance);
+  }
+  const double total = posterior[0] + posterior[1] + posterior[2] + posterior[3];
+  for (int j = 0; j < 4; ++j) EXPECT_NEAR(imm.mode_probabilities()[j], posterior[j] / total, 1e-12) << j;
+  EXPECT_GT(imm.mode_probabilities()[kGpsAnomaly], imm.mode_probabilities()[kHealthy]);
+}
+
+TEST(ImuModel, GpsNoiseIsTheReceiversAccuracyWhenWorseThanNominal) {
+  ImuModel model;
+  const ImuModelSettings s;
+  model.set_gps_accuracy(3.0, 0.2, std::numeric_limits<double>::quiet_NaN());
+  for (int mode = 0; mode < ImuModel::kModeCount; ++mode) {
+    const auto& R = model.observation(mode).R;
+    EXPECT_DOUBLE_EQ(R(kGpsN, kGpsN), 9.0) << mode;  // eph 3 m > 0.7 m
+    EXPECT_DOUBLE_EQ(R(kGpsE, kGpsE), 9.0) << mode;
+    EXPECT_DOUBLE_EQ(R(kGpsD, kGpsD), s.gps_vertical_std * s.gps_vertical_std) << mode;  // epv below nominal
+    EXPECT_DOUBLE_EQ(R(kGpsVn, kGpsVn), s.gps_velocity_std * s.gps_velocity_std) << mode;  // no sacc
+    EXPECT_DOUBLE_EQ(R(kBaroD, kBaroD), s.baro_std * s.baro_std) << mode;  // other rows untouched
+  }
+  EXPECT_DOUBLE_EQ(model.observation(kGpsAnomaly).anomaly_variance[kGpsN], s.gps_position_anomaly_variance);
+}
+
+TEST(ImuModel, ProcessNoiseFollowsTheStepLengthItIsSetFor) {
+  // A held input sample with error e moves v by e dt: variance (sigma dt)^2, quadratic in dt;
+  // the position and bias random walks are linear in dt. Checked against a Monte Carlo of the
+  // transition itself for the velocity (the sample error drawn, the state propagated).
+  ImuModelSettings settings;
+  settings.nominal_dt = 0.1;
+  ImuModel model(settings);
+  for (const double dt : {0.05, 0.1, 0.4}) {
+    model.set_step_length(dt);
+    const auto& Q = model.process_noise(kHealthy);
+    EXPECT_NEAR(Q(kVd, kVd), std::pow(settings.accel_noise * dt, 2), 1e-15) << dt;
+    EXPECT_NEAR(Q(kYaw, kYaw), std::pow(settings.gyro_noise * dt, 2), 1e-15) << dt;
+    EXPECT_NEAR(Q(kPn, kPn), settings.position_noise * settings.position_noise * dt, 1e-15) << dt;
+    EXPECT_NEAR(Q(kBx, kBx), settings.accel_bias_noise * settings.accel_bias_noise * dt, 1e-15) << dt;
+    EXPECT_TRUE((Q - model.process_noise_for(dt)).isZero()) << dt;
+
+    std::mt19937 rng(5);
+    std::normal_distribution<double> e(0.0, settings.accel_noise);
+    ImuInput u;
+    u.dt = dt;
+    const ImuModel::State x = ImuModel::State::Zero();
+    const double mean_vd = model.transition(kHealthy, x, u)[kVd];
+    double sum2 = 0.0;
+    const int n = 20000;
+    for (int k = 0; k < n; ++k) {
+      ImuInput noisy = u;
+      noisy.specific_force[2] += e(rng);
+      const double d = model.transition(kHealthy, x, noisy)[kVd] - mean_vd;
+      sum2 += d * d;
+    }
+    EXPECT_NEAR(sum2 / n / Q(kVd, kVd), 1.0, 0.04) << dt;  // 4 standard errors at n = 20000
+  }
 }
 
 }  // namespace
