@@ -51,32 +51,94 @@ Imm<SensorFaultModel> make_imm(const SensorFaultModel& model, const ImmOptions& 
                                Vector<3>(0.0, 1.0, 0.0), Vector<3>(0.01, 0.01, 0.001).asDiagonal());
 }
 
-// DISABLED: fails today (docs/robustness.md, "Open findings"): at std 1e4 an IMM step reports
-// not_positive_definite. Kept to be enabled by the fix.
-TEST(NumericalRobustness, DISABLED_ExtremeNoiseOnOneSensorIsSurvivedByTheImm) {
-  // Noise of std 1e2 .. 1e8 on the GPS row for 200 steps: the GPS-suspect mode explains it, the
-  // other position row keeps the estimate, and every step stays ok and valid.
+/// The test model without its cubic drag: p' = p + T v, v' = v. Its prediction is stable at
+/// any speed, so a filter that is pulled far off by its measurements stays representable.
+struct DraglessSensorFaultModel : SensorFaultModel {
+  State transition(int, const State& x, const Input&) const {
+    return {x[0] + kStep * x[1], x[1], x[2] + kStep * kTurnRate};
+  }
+  Jacobian<3, 3> transition_jacobian(int, const State&, const Input&) const {
+    Jacobian<3, 3> A = Jacobian<3, 3>::Identity();
+    A(0, 1) = kStep;
+    return A;
+  }
+};
+static_assert(HybridModel<DraglessSensorFaultModel>);
+
+template <class Model>
+Imm<Model> make_imm_of(const Model& model, const ImmOptions& options) {
+  return Imm<Model>(model, options, testing::paper_transition(), Vector<4>(0.97, 0.01, 0.01, 0.01),
+                    Vector<3>(0.0, 1.0, 0.0), Vector<3>(0.01, 0.01, 0.001).asDiagonal());
+}
+
+/// Noise of std `noise_std` on the GPS row (row 0) for steps [100, 300) of a 600-step flight.
+template <class Model>
+std::vector<Vector<3>> gps_noise_flight(const Model& model, double noise_std) {
+  auto measurements = testing::simulate_sensor_faults(model, 600, 11).measurements;
+  Random random(5);
+  for (std::size_t k = 100; k < 300; ++k) measurements[k][0] += noise_std * random.normal();
+  return measurements;
+}
+
+TEST(NumericalRobustness, ExtremeNoiseOnOneSensorIsSurvivedByTheImm) {
+  // Noise of std 1e2 .. 1e8 on the GPS row for 200 steps. Under drop and discard the
+  // GPS-suspect mode leaves that row out of its update, so the other position row keeps the
+  // estimate: every step is ok and valid, and the GPS-suspect mode is believed.
   const SensorFaultModel model;
   for (const double noise_std : {1e2, 1e4, 1e6, 1e8}) {
     SCOPED_TRACE("noise std " + std::to_string(noise_std));
-    const auto flight = testing::simulate_sensor_faults(model, 600, 11);
-    for (const auto& options : {classic_imm_options(ObservationPolicy::drop), classic_imm_options(ObservationPolicy::inflate),
-                                classic_imm_options(ObservationPolicy::discard), modified_imm_options()}) {
-      Random random(5);
+    const auto measurements = gps_noise_flight(model, noise_std);
+    for (const auto& options : {classic_imm_options(ObservationPolicy::drop), classic_imm_options(ObservationPolicy::discard),
+                                modified_imm_options(ObservationPolicy::drop), modified_imm_options()}) {
       auto imm = make_imm(model, options);
-      for (std::size_t k = 0; k < flight.measurements.size(); ++k) {
-        Vector<3> y = flight.measurements[k];
-        if (k >= 100 && k < 300) y[0] += noise_std * random.normal();
-        ASSERT_EQ(imm.step({}, y), FilterStatus::ok) << "step " << k;
+      int gps_suspect_steps = 0;
+      for (std::size_t k = 0; k < measurements.size(); ++k) {
+        ASSERT_EQ(imm.step({}, measurements[k]), FilterStatus::ok) << "step " << k;
         expect_valid_imm(imm, static_cast<int>(k));
+        if (k >= 100 && k < 300 && imm.mode_probabilities()[1] > 0.5) ++gps_suspect_steps;
       }
+      EXPECT_GT(gps_suspect_steps, 150) << "the GPS-suspect mode should explain the noisy GPS";
     }
   }
 }
 
-// DISABLED: fails today (docs/robustness.md, "Open findings"): the EKF reports ok with a covariance
-// that is not positive definite once the prediction diverges. Kept to be enabled by the fix.
-TEST(NumericalRobustness, DISABLED_ExtremeNoiseOnEverySensorIsReportedNeverSilentlyNaN) {
+TEST(NumericalRobustness, ExtremeNoiseOnOneSensorUnderTheInflatePolicyIsReportedIfItDiverges) {
+  // Under inflate the GPS-suspect mode keeps the GPS row with variance R + V = 4.01 (std 2), so
+  // noise of std 1e4 pulls every mode's position by about 1e2 m a step. With the test model's
+  // cubic drag that drives the estimated speed past sqrt(2 / (T c)) = 20 m/s, where the explicit
+  // drag step is unstable, and the estimate diverges: that is the model, not a rounding defect
+  // (docs/robustness.md). What must hold: while the IMM reports ok every invariant holds, and a
+  // divergence is reported (not_positive_definite, non_finite or
+  // covariance_not_positive_definite), never passed on as ok. Without the drag the same flights
+  // are survived with ok at every step.
+  const SensorFaultModel model;
+  DraglessSensorFaultModel dragless;
+  static_cast<SensorFaultModel&>(dragless) = model;
+  for (const double noise_std : {1e2, 1e4, 1e6, 1e8}) {
+    SCOPED_TRACE("noise std " + std::to_string(noise_std));
+    const auto measurements = gps_noise_flight(model, noise_std);
+    auto imm = make_imm(model, classic_imm_options(ObservationPolicy::inflate));
+    bool reported = false;
+    for (std::size_t k = 0; k < measurements.size() && !reported; ++k) {
+      if (imm.step({}, measurements[k]) == FilterStatus::ok) {
+        expect_valid_imm(imm, static_cast<int>(k));
+      } else {
+        EXPECT_GE(k, 100u) << "the IMM failed before the noise started";
+        reported = true;
+      }
+    }
+    if (noise_std >= 1e4) EXPECT_TRUE(reported) << "expected the drag model to diverge (and say so)";
+
+    const auto dragless_measurements = gps_noise_flight(dragless, noise_std);
+    auto stable = make_imm_of(dragless, classic_imm_options(ObservationPolicy::inflate));
+    for (std::size_t k = 0; k < dragless_measurements.size(); ++k) {
+      ASSERT_EQ(stable.step({}, dragless_measurements[k]), FilterStatus::ok) << "dragless, step " << k;
+      expect_valid_imm(stable, static_cast<int>(k));
+    }
+  }
+}
+
+TEST(NumericalRobustness, ExtremeNoiseOnEverySensorIsReportedNeverSilentlyNaN) {
   // Noise of std 1e2 .. 1e8 on every row at once: no mode explains it, and the test model's
   // explicit cubic drag is unstable once the estimated speed passes sqrt(2 / (T c)) = 20 m/s,
   // so the filters may diverge. What must hold: while a filter reports ok, every invariant holds;
@@ -91,6 +153,7 @@ TEST(NumericalRobustness, DISABLED_ExtremeNoiseOnEverySensorIsReportedNeverSilen
     Ekf<SensorFaultModel> ekf(model);
     ekf.reset(Vector<3>(0.0, 1.0, 0.0), Vector<3>(0.01, 0.01, 0.001).asDiagonal());
     bool imm_failed = false, ekf_failed = false;
+    FilterStatus ekf_failure = FilterStatus::ok;
     for (std::size_t k = 0; k < flight.measurements.size(); ++k) {
       Vector<3> y = flight.measurements[k];
       if (k >= 100 && k < 300) y += noise_std * random.normal<3>(Vector<3>::Ones());
@@ -109,12 +172,18 @@ TEST(NumericalRobustness, DISABLED_ExtremeNoiseOnEverySensorIsReportedNeverSilen
           ASSERT_TRUE(ekf.mean().allFinite()) << "step " << k;
           ASSERT_TRUE(symmetric_positive_definite(ekf.covariance())) << "step " << k;
         } else {
-          EXPECT_TRUE(status == FilterStatus::not_positive_definite || status == FilterStatus::non_finite);
+          EXPECT_TRUE(status == FilterStatus::not_positive_definite || status == FilterStatus::non_finite ||
+                      status == FilterStatus::covariance_not_positive_definite);
           EXPECT_GE(k, 100u) << "the EKF failed before the noise started";
           ekf_failed = true;
+          ekf_failure = status;
         }
       }
     }
+    // The case that was passed on as ok before ekf_cycle checked the posterior: at std 1e4 the
+    // diverged EKF's updated P came out of the Joseph form indefinite (P_vv < 0) while its S
+    // was still positive definite.
+    if (noise_std == 1e4) EXPECT_EQ(ekf_failure, FilterStatus::covariance_not_positive_definite);
     std::cout << "[          ] noise std " << noise_std << ": IMM " << (imm_failed ? "reported a failure" : "ok throughout")
               << ", EKF " << (ekf_failed ? "reported a failure" : "ok throughout") << "\n";
   }

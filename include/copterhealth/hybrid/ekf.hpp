@@ -37,6 +37,9 @@ enum class FilterStatus {
   ok,
   not_positive_definite,  // the Cholesky factorisation of an innovation covariance S failed
   non_finite,             // the likelihood came out NaN or infinite (NaN/Inf in x, P or y)
+  covariance_not_positive_definite,  // the updated state covariance P is not finite or not
+                                     // positive definite (ekf_cycle checks it): the estimate has
+                                     // diverged beyond what double precision can represent
 };
 
 inline std::string_view to_string(FilterStatus status) {
@@ -44,6 +47,7 @@ inline std::string_view to_string(FilterStatus status) {
     case FilterStatus::ok: return "ok";
     case FilterStatus::not_positive_definite: return "innovation covariance not positive definite";
     case FilterStatus::non_finite: return "non-finite likelihood";
+    case FilterStatus::covariance_not_positive_definite: return "state covariance not positive definite";
   }
   return "?";
 }
@@ -384,16 +388,45 @@ UpdateReport ekf_update(const Model& model, int mode, ObservationPolicy policy,
   return report;
 }
 
+namespace detail {
+
+/// Whether x is finite and P finite and positive definite (its Cholesky factorisation exists).
+/// The check ekf_cycle makes of every posterior. Eigen's LLT does not stop at a NaN pivot, hence
+/// the finiteness test first.
+template <class State, class StateCovariance>
+bool posterior_valid(const State& x, const StateCovariance& P) {
+  if (!x.allFinite() || !P.allFinite()) return false;
+  return Eigen::LLT<StateCovariance>(P).info() == Eigen::Success;
+}
+
+}  // namespace detail
+
 /// One full mode-matched cycle (Table 2 steps 2.1-2.7 and 3.1): predict with u(k), update with
 /// y(k). On entry (x, P) is the estimate the cycle starts from (x0_j, P0_j); on exit the
 /// posterior (x_j(k|k), P_j(k|k)), or the prediction if the update failed.
+///
+/// The update checks its innovation covariance S, but a P whose condition number is beyond
+/// double precision (a diverged estimate: entries of 1e60 next to 1e-2) can pass that check and
+/// still come out of the Joseph form indefinite. So the cycle also checks the posterior: x and
+/// P finite and P positive definite (one Cholesky factorisation of P). If not, the status is
+/// covariance_not_positive_definite, the log-likelihood -inf and (x, P) the prediction, as for
+/// any failed update. docs/robustness.md, "Numerical robustness".
 template <HybridModel Model>
 UpdateReport ekf_cycle(const Model& model, int mode, ObservationPolicy policy,
                        const typename Model::Input& u, const typename Model::Measurement& y,
                        typename Model::State& x, Covariance<Model::kStateDim>& P,
                        const typename Model::Measurement* previous_reading = nullptr) {
   ekf_predict(model, mode, u, x, P);
-  return ekf_update(model, mode, policy, y, x, P, previous_reading);
+  const typename Model::State x_predicted = x;
+  const Covariance<Model::kStateDim> P_predicted = P;
+  UpdateReport report = ekf_update(model, mode, policy, y, x, P, previous_reading);
+  if (report.status == FilterStatus::ok && !detail::posterior_valid(x, P)) {
+    x = x_predicted;
+    P = P_predicted;
+    report.status = FilterStatus::covariance_not_positive_definite;
+    report.log_likelihood = -std::numeric_limits<double>::infinity();
+  }
+  return report;
 }
 
 /// The single-mode EKF: the paper's SCS baseline, which assumes one mode (normally the healthy
