@@ -3,7 +3,7 @@
 # undefined, the whole library instrumented) and runs each for FUZZ_SECONDS (default 60) from its
 # seeds: tests/fuzz/corpus/<name>/, the regression inputs in tests/data/<name>/crashes/, other
 # test files, and the real logs in ../shared/data/flightlogs (relative to the repository; skipped
-# when absent). Fails on the first crash, leak, timeout or sanitizer report; the input that did it
+# when absent; ulog and dataflash). Fails on the first crash, leak, timeout or sanitizer report; the input that did it
 # is left in build-fuzz/artifacts/<name>/. Prints executions, cov and ft per target
 # (docs/robustness.md). Usage: scripts/fuzz.sh [TARGET...]   (names without _fuzz)
 # FUZZ_BUILD_ONLY=1 only builds; FUZZ_BUILD_JOBS sets the build's -j (default 2).
@@ -12,7 +12,7 @@ cd "$(dirname "$0")/.."
 seconds=${FUZZ_SECONDS:-60}
 cxx=${FUZZ_CXX:-clang++-14}
 targets=("$@")
-[ ${#targets[@]} -gt 0 ] || targets=(ulog csv recorded_flight scenario model_json mixture_json)
+[ ${#targets[@]} -gt 0 ] || targets=(ulog csv recorded_flight scenario model_json mixture_json dataflash)
 
 flags="-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -D_GLIBCXX_ASSERTIONS"
 cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER="$cxx" \
@@ -26,7 +26,7 @@ seeds_of() {  # the seed directories of a target, those that exist
   local name=$1
   local dirs=("tests/fuzz/corpus/$name" "tests/data/$name/crashes")
   case $name in
-    ulog) dirs+=("../shared/data/flightlogs") ;;
+    ulog | dataflash) dirs+=("../shared/data/flightlogs") ;;
     csv | model_json) dirs+=(tests/data/imm/*/) ;;
     scenario) dirs+=("scenarios") ;;
   esac
@@ -39,7 +39,7 @@ summary=build-fuzz/fuzz-summary.txt
 status=0
 for name in "${targets[@]}"; do
   max_len=8192
-  [ "$name" = ulog ] && max_len=131072
+  case $name in ulog) max_len=131072 ;; dataflash) max_len=32768 ;; esac
   work=build-fuzz/corpus/$name
   artifacts=build-fuzz/artifacts/$name/
   mkdir -p "$work" "$artifacts"

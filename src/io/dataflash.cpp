@@ -7,6 +7,7 @@
 #include <fstream>
 #include <iterator>
 #include <limits>
+#include <utility>
 
 #include "copterhealth/core/error.hpp"
 
@@ -87,7 +88,9 @@ DataFlashLog DataFlashLog::read(const std::string& path) {
 DataFlashLog DataFlashLog::parse(std::span<const std::byte> bytes, std::string source_name) {
   DataFlashLog log;
   log.source_name_ = std::move(source_name);
-  std::map<std::uint8_t, DataFlashFormat> by_type;
+  // The layout each type id frames its messages with, and whether they are stored (false for a
+  // layout that conflicts with the one its name already has).
+  std::map<std::uint8_t, std::pair<DataFlashFormat, bool>> by_type;
   std::size_t i = 0;
   const std::size_t n = bytes.size();
   while (i + 3 <= n) {
@@ -113,9 +116,15 @@ DataFlashLog DataFlashLog::parse(std::span<const std::byte> bytes, std::string s
         payload += dataflash_field_size(c);
       }
       // A format is used only when its characters are known and add up to its length.
+      // A name keeps the layout of its first FMT: the rows of a name all have its one layout,
+      // which column() indexes. A later FMT that gives the name another layout (format
+      // characters or columns) still frames its type's messages, which are then not stored.
       if (known && payload + 3 == format.length && !format.name.empty()) {
-        by_type[format.type] = format;
-        log.formats_[format.name] = format;
+        const auto existing = log.formats_.find(format.name);
+        const bool stored = existing == log.formats_.end() ||
+                            (existing->second.format == format.format && existing->second.columns == format.columns);
+        if (existing == log.formats_.end()) log.formats_[format.name] = format;
+        by_type[format.type] = {std::move(format), stored};
       }
       i += kFmtLength;
       continue;
@@ -126,8 +135,12 @@ DataFlashLog DataFlashLog::parse(std::span<const std::byte> bytes, std::string s
       ++i;
       continue;
     }
-    const DataFlashFormat& format = it->second;
+    const auto& [format, stored] = it->second;
     if (i + format.length > n) break;  // cut at the end: dropped
+    if (!stored) {
+      i += format.length;
+      continue;
+    }
     const std::byte* p = bytes.data() + i + 3;
     std::vector<double> row;
     row.reserve(format.format.size());

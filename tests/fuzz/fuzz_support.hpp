@@ -21,6 +21,7 @@ void recorded_flight(std::string_view bytes);
 void scenario(std::string_view bytes);
 void model_json(std::string_view bytes);
 void mixture_json(std::string_view bytes);
+void dataflash(std::string_view bytes);
 
 /// A broken promise of a parser: thrown (uncaught, libFuzzer reports it as a crash).
 inline void check(bool condition, const char* what) {

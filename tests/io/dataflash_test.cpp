@@ -82,6 +82,24 @@ TEST(DataFlash, CutFileIsReadUpToTheCutAndRandomBytesAreRefused) {
   EXPECT_GT(tail.skipped_bytes(), 50000u);
 }
 
+TEST(DataFlash, NameRedefinedWithAnotherLayoutKeepsItsFirstLayout) {
+  // The fuzzer's first find (docs/robustness.md): FMT TST "f" (columns A,B), one message, then
+  // FMT TST "ff", one message. column("TST", "B") read the second field of the first row, which
+  // has one, out of bounds. Now the name keeps its first layout and the wider message is skipped
+  // whole. File written by tests/fuzz/make_dataflash_seed.py.
+  const std::string bytes =
+      testing::read_file(std::string(COPTERHEALTH_TEST_DATA_DIR) + "/dataflash/crashes/format_redefined_wider.bin");
+  const auto log = io::DataFlashLog::parse(std::as_bytes(std::span(bytes.data(), bytes.size())), "redefined");
+  ASSERT_EQ(log.formats().count("TST"), 1u);
+  EXPECT_EQ(log.formats().at("TST").format, "f");
+  EXPECT_EQ(log.count("TST"), 1u);
+  EXPECT_EQ(log.skipped_bytes(), 0u);  // the second message was framed, not skipped byte by byte
+  const auto a = log.column("TST", "A");
+  ASSERT_TRUE(a);
+  EXPECT_EQ(*a, std::vector<double>{1.0});
+  EXPECT_FALSE(log.column("TST", "B"));  // a column without a format character
+}
+
 }  // namespace
 }  // namespace copterhealth
 

@@ -25,7 +25,8 @@ const std::vector<Target>& targets() {
   static const std::vector<Target> all = {
       {"ulog", fuzz::ulog},           {"csv", fuzz::csv},
       {"recorded_flight", fuzz::recorded_flight}, {"scenario", fuzz::scenario},
-      {"model_json", fuzz::model_json}, {"mixture_json", fuzz::mixture_json}};
+      {"model_json", fuzz::model_json}, {"mixture_json", fuzz::mixture_json},
+      {"dataflash", fuzz::dataflash}};
   return all;
 }
 
@@ -54,7 +55,7 @@ TEST(FuzzRegression, EverySeedOfEveryTargetParsesOrIsRefused) {
     seeds += files_in(dir).size();
     replay(target, dir);
   }
-  EXPECT_GE(seeds, 6u);
+  EXPECT_GE(seeds, 7u);
 }
 
 TEST(FuzzRegression, EveryCrashInputOfEveryTargetParsesOrIsRefused) {

@@ -2,7 +2,9 @@
 // The format is self-describing: every message is 0xA3 0x95 <type> <payload>, and FMT messages
 // (type 128, 89 bytes) give each type's name, total length, field format characters and
 // column names. Reading is bounds-checked; bytes that do not start a known message are skipped
-// one at a time (counted), and a message cut at the end of the file is dropped.
+// one at a time (counted), and a message cut at the end of the file is dropped. A name keeps the
+// layout of its first FMT; the messages of a later FMT that gives the same name another layout
+// are skipped whole (not stored), so every row of a name has the layout formats() reports.
 #pragma once
 
 #include <cstddef>
