@@ -127,7 +127,9 @@ TEST(NumericalRobustness, ExtremeNoiseOnOneSensorUnderTheInflatePolicyIsReported
         reported = true;
       }
     }
-    if (noise_std >= 1e4) EXPECT_TRUE(reported) << "expected the drag model to diverge (and say so)";
+    if (noise_std >= 1e4) {
+      EXPECT_TRUE(reported) << "expected the drag model to diverge (and say so)";
+    }
 
     const auto dragless_measurements = gps_noise_flight(dragless, noise_std);
     auto stable = make_imm_of(dragless, classic_imm_options(ObservationPolicy::inflate));
@@ -183,7 +185,9 @@ TEST(NumericalRobustness, ExtremeNoiseOnEverySensorIsReportedNeverSilentlyNaN) {
     // The case that was passed on as ok before ekf_cycle checked the posterior: at std 1e4 the
     // diverged EKF's updated P came out of the Joseph form indefinite (P_vv < 0) while its S
     // was still positive definite.
-    if (noise_std == 1e4) EXPECT_EQ(ekf_failure, FilterStatus::covariance_not_positive_definite);
+    if (noise_std == 1e4) {
+      EXPECT_EQ(ekf_failure, FilterStatus::covariance_not_positive_definite);
+    }
     std::cout << "[          ] noise std " << noise_std << ": IMM " << (imm_failed ? "reported a failure" : "ok throughout")
               << ", EKF " << (ekf_failed ? "reported a failure" : "ok throughout") << "\n";
   }
