@@ -109,7 +109,7 @@ TEST(NumericalRobustness, ExtremeNoiseOnOneSensorUnderTheInflatePolicyIsReported
   // drag step is unstable, and the estimate diverges: that is the model, not a rounding defect
   // (docs/robustness.md). What must hold: while the IMM reports ok every invariant holds, and a
   // divergence is reported (not_positive_definite, non_finite or
-  // covariance_not_positive_definite), never passed on as ok. Without the drag the same flights
+  // covariance_not_positive_semidefinite), never passed on as ok. Without the drag the same flights
   // are survived with ok at every step.
   const SensorFaultModel model;
   DraglessSensorFaultModel dragless;
@@ -175,7 +175,7 @@ TEST(NumericalRobustness, ExtremeNoiseOnEverySensorIsReportedNeverSilentlyNaN) {
           ASSERT_TRUE(symmetric_positive_definite(ekf.covariance())) << "step " << k;
         } else {
           EXPECT_TRUE(status == FilterStatus::not_positive_definite || status == FilterStatus::non_finite ||
-                      status == FilterStatus::covariance_not_positive_definite);
+                      status == FilterStatus::covariance_not_positive_semidefinite);
           EXPECT_GE(k, 100u) << "the EKF failed before the noise started";
           ekf_failed = true;
           ekf_failure = status;
@@ -186,7 +186,7 @@ TEST(NumericalRobustness, ExtremeNoiseOnEverySensorIsReportedNeverSilentlyNaN) {
     // diverged EKF's updated P came out of the Joseph form indefinite (P_vv < 0) while its S
     // was still positive definite.
     if (noise_std == 1e4) {
-      EXPECT_EQ(ekf_failure, FilterStatus::covariance_not_positive_definite);
+      EXPECT_EQ(ekf_failure, FilterStatus::covariance_not_positive_semidefinite);
     }
     std::cout << "[          ] noise std " << noise_std << ": IMM " << (imm_failed ? "reported a failure" : "ok throughout")
               << ", EKF " << (ekf_failed ? "reported a failure" : "ok throughout") << "\n";

@@ -16,6 +16,7 @@
 // model never allocates.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <limits>
@@ -37,9 +38,9 @@ enum class FilterStatus {
   ok,
   not_positive_definite,  // the Cholesky factorisation of an innovation covariance S failed
   non_finite,             // the likelihood came out NaN or infinite (NaN/Inf in x, P or y)
-  covariance_not_positive_definite,  // the updated state covariance P is not finite or not
-                                     // positive definite (ekf_cycle checks it): the estimate has
-                                     // diverged beyond what double precision can represent
+  covariance_not_positive_semidefinite,  // the updated state covariance P is not finite or not
+                                         // positive semi-definite (ekf_cycle checks it): the
+                                         // estimate has diverged beyond double precision
 };
 
 inline std::string_view to_string(FilterStatus status) {
@@ -47,7 +48,7 @@ inline std::string_view to_string(FilterStatus status) {
     case FilterStatus::ok: return "ok";
     case FilterStatus::not_positive_definite: return "innovation covariance not positive definite";
     case FilterStatus::non_finite: return "non-finite likelihood";
-    case FilterStatus::covariance_not_positive_definite: return "state covariance not positive definite";
+    case FilterStatus::covariance_not_positive_semidefinite: return "state covariance not positive semi-definite";
   }
   return "?";
 }
@@ -390,13 +391,21 @@ UpdateReport ekf_update(const Model& model, int mode, ObservationPolicy policy,
 
 namespace detail {
 
-/// Whether x is finite and P finite and positive definite (its Cholesky factorisation exists).
-/// The check ekf_cycle makes of every posterior. Eigen's LLT does not stop at a NaN pivot, hence
-/// the finiteness test first.
+/// Relative tolerance of the posterior check: a pivot of P's LDL^T factorisation may be negative
+/// by this fraction of the largest pivot (rounding of a semi-definite P), no more.
+inline constexpr double kPosteriorPivotTolerance = 1e-12;
+
+/// Whether x is finite and P finite and positive semi-definite up to rounding: no pivot of P's
+/// LDL^T factorisation with symmetric pivoting (Eigen::LDLT) below -kPosteriorPivotTolerance times
+/// the largest. Semi-definite, not definite: a state known exactly (P0 = 0, Q = 0) is a valid
+/// estimate with P = 0. The check ekf_cycle makes of every posterior.
 template <class State, class StateCovariance>
 bool posterior_valid(const State& x, const StateCovariance& P) {
   if (!x.allFinite() || !P.allFinite()) return false;
-  return Eigen::LLT<StateCovariance>(P).info() == Eigen::Success;
+  const Eigen::LDLT<StateCovariance> factor(P);
+  if (factor.info() != Eigen::Success) return false;  // a zero pivot followed by a nonzero one
+  const auto pivots = factor.vectorD();
+  return pivots.minCoeff() >= -kPosteriorPivotTolerance * std::max(pivots.maxCoeff(), 0.0);
 }
 
 }  // namespace detail
@@ -408,9 +417,10 @@ bool posterior_valid(const State& x, const StateCovariance& P) {
 /// The update checks its innovation covariance S, but a P whose condition number is beyond
 /// double precision (a diverged estimate: entries of 1e60 next to 1e-2) can pass that check and
 /// still come out of the Joseph form indefinite. So the cycle also checks the posterior: x and
-/// P finite and P positive definite (one Cholesky factorisation of P). If not, the status is
-/// covariance_not_positive_definite, the log-likelihood -inf and (x, P) the prediction, as for
-/// any failed update. docs/robustness.md, "Numerical robustness".
+/// P finite and P positive semi-definite up to rounding (one LDL^T factorisation of P,
+/// detail::posterior_valid). If not, the status is covariance_not_positive_semidefinite, the
+/// log-likelihood -inf and (x, P) the prediction, as for any failed update. docs/robustness.md,
+/// "Numerical robustness".
 template <HybridModel Model>
 UpdateReport ekf_cycle(const Model& model, int mode, ObservationPolicy policy,
                        const typename Model::Input& u, const typename Model::Measurement& y,
@@ -423,7 +433,7 @@ UpdateReport ekf_cycle(const Model& model, int mode, ObservationPolicy policy,
   if (report.status == FilterStatus::ok && !detail::posterior_valid(x, P)) {
     x = x_predicted;
     P = P_predicted;
-    report.status = FilterStatus::covariance_not_positive_definite;
+    report.status = FilterStatus::covariance_not_positive_semidefinite;
     report.log_likelihood = -std::numeric_limits<double>::infinity();
   }
   return report;
