@@ -4,7 +4,7 @@
 # seeds: tests/fuzz/corpus/<name>/, the regression inputs in tests/data/<name>/crashes/, other
 # test files, and the real logs in ../shared/data/flightlogs (relative to the repository; skipped
 # when absent; ulog and dataflash). Fails on the first crash, leak, timeout or sanitizer report; the input that did it
-# is left in build-fuzz/artifacts/<name>/. Prints executions, cov and ft per target
+# is left in build-fuzz/artifacts/<name>/. Prints executions, exec/s, cov and ft per target
 # (docs/robustness.md). Usage: scripts/fuzz.sh [TARGET...]   (names without _fuzz)
 # FUZZ_BUILD_ONLY=1 only builds; FUZZ_BUILD_JOBS sets the build's -j (default 2).
 set -euo pipefail
@@ -53,10 +53,11 @@ for name in "${targets[@]}"; do
   rc=$?
   set -e
   runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
+  per_second=$(sed -n 's/^stat::average_exec_per_sec: *//p' "$log" | tail -1)
   last=$(grep -E '^#[0-9]+' "$log" | tail -1 || true)
   cov=$(sed -n 's/.* cov: \([0-9]*\).*/\1/p' <<<"$last")
   ft=$(sed -n 's/.* ft: \([0-9]*\).*/\1/p' <<<"$last")
-  line="$name: exit $rc, executions ${runs:-?}, cov ${cov:-?}, ft ${ft:-?}, corpus $(ls "$work" | wc -l) files"
+  line="$name: exit $rc, executions ${runs:-?}, exec/s ${per_second:-?}, cov ${cov:-?}, ft ${ft:-?}, corpus $(ls "$work" | wc -l) files"
   echo "$line" | tee -a "$summary"
   if [ $rc -ne 0 ]; then
     echo "fuzz $name FAILED (exit $rc); log $log, input in $artifacts:" >&2
