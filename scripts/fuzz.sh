@@ -3,8 +3,8 @@
 # undefined, the whole library instrumented) and runs each for FUZZ_SECONDS (default 60) from its
 # seeds: tests/fuzz/corpus/<name>/, the regression inputs in tests/data/<name>/crashes/, other
 # test files, and the real logs in ../shared/data/flightlogs (relative to the repository; skipped
-# when absent). Fails on the first crash, leak, timeout or sanitizer report; the input that did it
-# is left in build-fuzz/artifacts/<name>/. Prints executions, cov and ft per target
+# when absent; ulog and dataflash). Fails on the first crash, leak, timeout or sanitizer report; the input that did it
+# is left in build-fuzz/artifacts/<name>/. Prints executions, exec/s, cov and ft per target
 # (docs/robustness.md). Usage: scripts/fuzz.sh [TARGET...]   (names without _fuzz)
 # FUZZ_BUILD_ONLY=1 only builds; FUZZ_BUILD_JOBS sets the build's -j (default 2).
 set -euo pipefail
@@ -12,7 +12,7 @@ cd "$(dirname "$0")/.."
 seconds=${FUZZ_SECONDS:-60}
 cxx=${FUZZ_CXX:-clang++-14}
 targets=("$@")
-[ ${#targets[@]} -gt 0 ] || targets=(ulog csv recorded_flight scenario model_json mixture_json)
+[ ${#targets[@]} -gt 0 ] || targets=(ulog csv recorded_flight scenario model_json mixture_json dataflash)
 
 flags="-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -D_GLIBCXX_ASSERTIONS"
 cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER="$cxx" \
@@ -26,7 +26,7 @@ seeds_of() {  # the seed directories of a target, those that exist
   local name=$1
   local dirs=("tests/fuzz/corpus/$name" "tests/data/$name/crashes")
   case $name in
-    ulog) dirs+=("../shared/data/flightlogs") ;;
+    ulog | dataflash) dirs+=("../shared/data/flightlogs") ;;
     csv | model_json) dirs+=(tests/data/imm/*/) ;;
     scenario) dirs+=("scenarios") ;;
   esac
@@ -39,7 +39,7 @@ summary=build-fuzz/fuzz-summary.txt
 status=0
 for name in "${targets[@]}"; do
   max_len=8192
-  [ "$name" = ulog ] && max_len=131072
+  case $name in ulog) max_len=131072 ;; dataflash) max_len=32768 ;; esac
   work=build-fuzz/corpus/$name
   artifacts=build-fuzz/artifacts/$name/
   mkdir -p "$work" "$artifacts"
@@ -53,10 +53,11 @@ for name in "${targets[@]}"; do
   rc=$?
   set -e
   runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
+  per_second=$(sed -n 's/^stat::average_exec_per_sec: *//p' "$log" | tail -1)
   last=$(grep -E '^#[0-9]+' "$log" | tail -1 || true)
   cov=$(sed -n 's/.* cov: \([0-9]*\).*/\1/p' <<<"$last")
   ft=$(sed -n 's/.* ft: \([0-9]*\).*/\1/p' <<<"$last")
-  line="$name: exit $rc, executions ${runs:-?}, cov ${cov:-?}, ft ${ft:-?}, corpus $(ls "$work" | wc -l) files"
+  line="$name: exit $rc, executions ${runs:-?}, exec/s ${per_second:-?}, cov ${cov:-?}, ft ${ft:-?}, corpus $(ls "$work" | wc -l) files"
   echo "$line" | tee -a "$summary"
   if [ $rc -ne 0 ]; then
     echo "fuzz $name FAILED (exit $rc); log $log, input in $artifacts:" >&2
