@@ -391,21 +391,28 @@ UpdateReport ekf_update(const Model& model, int mode, ObservationPolicy policy,
 
 namespace detail {
 
-/// Relative tolerance of the posterior check: a pivot of P's LDL^T factorisation may be negative
-/// by this fraction of the largest pivot (rounding of a semi-definite P), no more.
-inline constexpr double kPosteriorPivotTolerance = 1e-12;
+/// Relative tolerance of the posterior check (rounding of a semi-definite P).
+inline constexpr double kPosteriorTolerance = 1e-9;
 
-/// Whether x is finite and P finite and positive semi-definite up to rounding: no pivot of P's
-/// LDL^T factorisation with symmetric pivoting (Eigen::LDLT) below -kPosteriorPivotTolerance times
-/// the largest. Semi-definite, not definite: a state known exactly (P0 = 0, Q = 0) is a valid
-/// estimate with P = 0. The check ekf_cycle makes of every posterior.
+/// Whether x is finite and P finite and passes two necessary conditions of positive
+/// semi-definiteness, up to rounding: every variance P_ii >= -kPosteriorTolerance max_k P_kk, and
+/// every 2 x 2 principal minor non-negative, P_ij^2 <= P_ii P_jj (1 + kPosteriorTolerance).
+/// O(N^2): the check ekf_cycle makes of every posterior, on the hot path. A P that fails is not
+/// positive semi-definite; one that passes may in principle still be indefinite in 3 or more
+/// dimensions (a diverged estimate shows up in its variances and correlations first). The
+/// invariants tests check full positive definiteness with a Cholesky factorisation instead.
+/// Semi-definite, not definite: a state known exactly (P0 = 0, Q = 0) is a valid estimate with
+/// P = 0. (An LDL^T factorisation per mode and step cost ~40% of the 4-mode IMM cycle.)
 template <class State, class StateCovariance>
 bool posterior_valid(const State& x, const StateCovariance& P) {
   if (!x.allFinite() || !P.allFinite()) return false;
-  const Eigen::LDLT<StateCovariance> factor(P);
-  if (factor.info() != Eigen::Success) return false;  // a zero pivot followed by a nonzero one
-  const auto pivots = factor.vectorD();
-  return pivots.minCoeff() >= -kPosteriorPivotTolerance * std::max(pivots.maxCoeff(), 0.0);
+  const double largest = P.diagonal().maxCoeff();
+  if (P.diagonal().minCoeff() < -kPosteriorTolerance * std::max(largest, 0.0)) return false;
+  for (Eigen::Index c = 1; c < P.cols(); ++c)
+    for (Eigen::Index r = 0; r < c; ++r)
+      if (P(r, c) * P(r, c) > std::max(P(r, r), 0.0) * std::max(P(c, c), 0.0) * (1.0 + kPosteriorTolerance))
+        return false;
+  return true;
 }
 
 }  // namespace detail
@@ -417,7 +424,7 @@ bool posterior_valid(const State& x, const StateCovariance& P) {
 /// The update checks its innovation covariance S, but a P whose condition number is beyond
 /// double precision (a diverged estimate: entries of 1e60 next to 1e-2) can pass that check and
 /// still come out of the Joseph form indefinite. So the cycle also checks the posterior: x and
-/// P finite and P positive semi-definite up to rounding (one LDL^T factorisation of P,
+/// P finite, no negative variance and no correlation beyond 1, up to rounding (O(N^2),
 /// detail::posterior_valid). If not, the status is covariance_not_positive_semidefinite, the
 /// log-likelihood -inf and (x, P) the prediction, as for any failed update. docs/robustness.md,
 /// "Numerical robustness".
