@@ -18,22 +18,15 @@
 #include "copterhealth/io/ulog.hpp"
 #include "support/cli.hpp"
 #include "support/flightlogs.hpp"
+#include "support/ulog_bytes.hpp"
 
 namespace copterhealth {
 namespace {
 
 
 // --- a few ULog bytes, written by hand ([spec] sections 2-3) --------------------------------
-std::string le(std::uint64_t value, std::size_t bytes) {
-  std::string out;
-  for (std::size_t i = 0; i < bytes; ++i) out += static_cast<char>((value >> (8 * i)) & 0xFF);
-  return out;
-}
-std::string f32(float value) {
-  std::uint32_t bits;
-  std::memcpy(&bits, &value, 4);
-  return le(bits, 4);
-}
+using test_support::f32;
+using test_support::le;
 std::string header() { return std::string("\x55\x4c\x6f\x67\x01\x12\x35\x01", 8) + le(1'000'000, 8); }
 std::string message(char type, const std::string& payload) { return le(payload.size(), 2) + type + payload; }
 std::string flag_bits() { return message('B', std::string(40, '\0')); }

@@ -19,6 +19,7 @@
 #include "copterhealth/io/ulog.hpp"
 #include "support/cli.hpp"
 #include "support/flightlogs.hpp"
+#include "support/ulog_bytes.hpp"
 
 namespace copterhealth {
 namespace {
@@ -28,21 +29,9 @@ using io::ULog;
 // ---------------------------------------------------------------------------------------------
 // Helpers
 
-std::string le(std::uint64_t value, std::size_t bytes) {
-  std::string out;
-  for (std::size_t i = 0; i < bytes; ++i) out += static_cast<char>((value >> (8 * i)) & 0xFF);
-  return out;
-}
-std::string f32(float value) {
-  std::uint32_t bits;
-  std::memcpy(&bits, &value, 4);
-  return le(bits, 4);
-}
-std::string f64(double value) {
-  std::uint64_t bits;
-  std::memcpy(&bits, &value, 8);
-  return le(bits, 8);
-}
+using test_support::f32;
+using test_support::f64;
+using test_support::le;
 
 /// Writes ULog bytes message by message, as the PX4 logger lays them out.
 class ULogWriter {
