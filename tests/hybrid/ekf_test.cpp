@@ -298,5 +298,37 @@ TEST(Ekf, MatchesTheTextbookKalmanFilterOverManySteps) {
   expect_near_matrix(ekf.covariance(), P, 1e-10);
 }
 
+TEST(Ekf, PosteriorCheckAcceptsSemiDefiniteAndRefusesWhatNoCovarianceCanBe) {
+  using detail::posterior_valid;
+  const Vector<3> x(1.0, -2.0, 0.5);
+  Covariance<3> P;
+  P << 4.0, 1.0, -0.5,
+       1.0, 2.0, 0.3,
+      -0.5, 0.3, 1.0;
+  EXPECT_TRUE(posterior_valid(x, P));
+  EXPECT_TRUE(posterior_valid(x, Covariance<3>::Zero()));  // a state known exactly
+  const Vector<3> v(2.0, -1.0, 3.0);
+  EXPECT_TRUE(posterior_valid(x, Covariance<3>(v * v.transpose())));  // rank one: every correlation +-1
+  Covariance<3> rounded = P;
+  rounded(2, 2) = -1e-12;  // a zero variance after rounding, far within 1e-9 of the largest (4)
+  rounded(0, 2) = rounded(2, 0) = rounded(1, 2) = rounded(2, 1) = 0.0;
+  EXPECT_TRUE(posterior_valid(x, rounded));
+  Covariance<3> negative = rounded;
+  negative(2, 2) = -1e-6;
+  EXPECT_FALSE(posterior_valid(x, negative));
+  Covariance<3> correlated = P;
+  correlated(0, 1) = correlated(1, 0) = 1.001 * std::sqrt(P(0, 0) * P(1, 1));  // correlation 1.001
+  EXPECT_FALSE(posterior_valid(x, correlated));
+  correlated(0, 1) = correlated(1, 0) = 0.999 * std::sqrt(P(0, 0) * P(1, 1));
+  EXPECT_TRUE(posterior_valid(x, correlated));
+  Covariance<3> infinite = P;
+  infinite(1, 2) = std::numeric_limits<double>::infinity();
+  EXPECT_FALSE(posterior_valid(x, infinite));
+  EXPECT_FALSE(posterior_valid(Vector<3>(1.0, kNaN, 0.0), P));
+  // The same on a dynamic-size matrix (the JSON model's filters).
+  EXPECT_FALSE(posterior_valid(Eigen::VectorXd(x), Eigen::MatrixXd(negative)));
+  EXPECT_TRUE(posterior_valid(Eigen::VectorXd(x), Eigen::MatrixXd(P)));
+}
+
 }  // namespace
 }  // namespace copterhealth::hybrid

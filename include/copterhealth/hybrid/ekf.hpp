@@ -113,31 +113,37 @@ void mask_innovation(const Observation<N, M>& observation, const Vector<M>& resi
 
 /// P = A P A^T skipping the entries of A that are exactly zero, when at most kSparseShare of
 /// them are not (the multicopter's Jacobian has 45 of 144): returns false, P untouched, for a
-/// denser A. Each coefficient sums the same nonzero products in the same (ascending) order as
-/// the dense coefficient-based product, which only adds exact zeros besides, so the result is
-/// the dense one bit for bit (for finite A and P; the compiler may contract either differently).
+/// denser A. P must be symmetric (every covariance the filters make is, exactly): row c of P is
+/// read as its column c, so every operation runs down contiguous columns. Each coefficient sums
+/// the same nonzero products in the same (ascending) order as the dense coefficient-based
+/// product, which only adds exact zeros besides, so the result is the dense one bit for bit
+/// (for finite A and P; the compiler may contract either differently).
 inline constexpr double kSparseShare = 0.5;
 
 template <class JacobianType, int N>
 bool sparse_propagate(const JacobianType& A, Covariance<N>& P) {
-  std::array<std::array<int, N>, N> columns;  // columns[r][0 .. count[r]) : the nonzeros of row r
+  // columns[r][0 .. count[r]) : the nonzeros of row r, gathered without a branch per entry.
+  std::array<std::array<int, N>, N> columns;
   std::array<int, N> count{};
-  int nonzeros = 0;
   for (int r = 0; r < N; ++r)
-    for (int c = 0; c < N; ++c)
-      if (A(r, c) != 0.0) columns[r][count[r]++] = c;
+    for (int c = 0; c < N; ++c) {
+      columns[r][count[r]] = c;
+      count[r] += A(r, c) != 0.0;
+    }
+  int nonzeros = 0;
   for (int r = 0; r < N; ++r) nonzeros += count[r];
   if (nonzeros > kSparseShare * N * N) return false;
-  // B = A P, row by row: B(r, :) = sum_c A(r, c) P(c, :).
-  Matrix<N, N> B;
+  // B^T = P A^T, column by column: B^T(:, r) = sum_c A(r, c) P(:, c) (P symmetric: = (A P)^T).
+  Matrix<N, N> B_transposed;
   for (int r = 0; r < N; ++r) {
     if (count[r] == 0) {
-      B.row(r).setZero();
+      B_transposed.col(r).setZero();
       continue;
     }
-    B.row(r) = A(r, columns[r][0]) * P.row(columns[r][0]);
-    for (int i = 1; i < count[r]; ++i) B.row(r) += A(r, columns[r][i]) * P.row(columns[r][i]);
+    B_transposed.col(r) = A(r, columns[r][0]) * P.col(columns[r][0]);
+    for (int i = 1; i < count[r]; ++i) B_transposed.col(r) += A(r, columns[r][i]) * P.col(columns[r][i]);
   }
+  const Matrix<N, N> B = B_transposed.transpose();
   // P = B A^T, column by column: P(:, s) = sum_c B(:, c) A(s, c).
   for (int s = 0; s < N; ++s) {
     if (count[s] == 0) {
@@ -168,9 +174,9 @@ double gaussian_log_density(const Eigen::LLT<Covariance<M>>& S_factor, const Vec
 /// which in exact arithmetic is the batch update and likelihood above (chain rule of the
 /// Gaussian; the Joseph form equals P - K S K^T for the optimal gain). The discard policy's
 /// likelihood adds the suspect rows after the update rows, conditioned on them, without moving
-/// the state; `extra_log_likelihood` (the stuck rows' term) is added. P stays exactly symmetric:
-/// each entry is updated by (P_ai P_bi) / s_i. On failure
-/// (a pivot s_i <= 0, or a non-finite likelihood) x and P are restored to the prediction.
+/// the state; `extra_log_likelihood` (the stuck rows' term) is added. P leaves exactly
+/// symmetric (see the loop). On failure (a pivot s_i <= 0, or a non-finite likelihood) x and P
+/// are left part-updated: the caller restores its prediction (update_in_place).
 template <int N, int M>
 UpdateReport sequential_update(const Observation<N, M>& observation, ObservationPolicy policy,
                                const Vector<M>& residual, const RowMask<M>& has_reading,
@@ -178,19 +184,18 @@ UpdateReport sequential_update(const Observation<N, M>& observation, Observation
   static_assert(N == M && N != Eigen::Dynamic);
   const Eigen::Index m = residual.size();
   const Vector<N> x_predicted = x;
-  const Covariance<N> P_predicted = P;
   UpdateReport report;
   report.log_likelihood = -std::numeric_limits<double>::infinity();
   auto fail = [&](FilterStatus status) {
-    x = x_predicted;
-    P = P_predicted;
     report.status = status;
     report.log_likelihood = -std::numeric_limits<double>::infinity();
     return report;
   };
-  // The rank-1 updates work on the lower triangle only, which also stands for the symmetric
-  // matrix: the prediction A P A^T + Q is symmetric only to rounding, and this way that rounding
-  // cannot accumulate from step to step. The upper triangle is mirrored from it at the end.
+  // The rank-1 updates run on the whole fixed-size matrix (vectorised, branch-free; Eigen's
+  // lower-triangle rankUpdate, with a loop of varying length per column, cost twice as much),
+  // and the lower triangle is mirrored onto the upper one at the end: the prediction
+  // A P A^T + Q is symmetric only to rounding, and the two triangles of a rank-1 update round
+  // differently, but this way none of that can accumulate from step to step.
   // log det S = sum log s_i is taken as the log of the product of the s_i (one log instead of
   // one per row), flushed into the sum before it could leave the range of normal numbers.
   constexpr double kProductLimit = 1e100;
@@ -217,10 +222,9 @@ UpdateReport sequential_update(const Observation<N, M>& observation, Observation
       log_det += std::log(s);
     }
     ++rows;
-    column.head(i) = P.row(i).head(i).transpose();
-    column.tail(m - i) = P.col(i).tail(m - i);
+    column = P.col(i);
     x += column * (e * inverse);
-    P.template selfadjointView<Eigen::Lower>().rankUpdate(column, -inverse);
+    P.noalias() -= (column * inverse) * column.transpose();
   }
   for (Eigen::Index c = 1; c < m; ++c)
     for (Eigen::Index r = 0; r < c; ++r) P(r, c) = P(c, r);
@@ -301,11 +305,23 @@ void ekf_predict(const Model& model, int mode, const typename Model::Input& u,
 /// Gaussian part of the likelihood and each adds log N(y_i - previous_i; 0, stuck_variance_i)
 /// instead, when `previous_reading` has a value for it (the last fresh reading of that row);
 /// without one the row is an ordinary row of that mode.
+///
+/// On failure (x, P) are left at the prediction they came in with.
 template <HybridModel Model>
 UpdateReport ekf_update(const Model& model, int mode, ObservationPolicy policy,
                         const typename Model::Measurement& y, typename Model::State& x,
                         Covariance<Model::kStateDim>& P,
-                        const typename Model::Measurement* previous_reading = nullptr) {
+                        const typename Model::Measurement* previous_reading = nullptr);
+
+namespace detail {
+
+/// ekf_update, except that on failure (x, P) may be left part-updated: the caller, which holds
+/// a copy of the prediction, restores it (one copy per mode and step instead of two on the hot
+/// path, where ekf_cycle keeps its own copy for the posterior check).
+template <HybridModel Model>
+UpdateReport update_in_place(const Model& model, int mode, ObservationPolicy policy,
+                             const typename Model::Measurement& y, typename Model::State& x,
+                             Covariance<Model::kStateDim>& P, const typename Model::Measurement* previous_reading) {
   constexpr int N = Model::kStateDim;
   constexpr int M = Model::kMeasurementDim;
   const auto& observation = model.observation(mode);
@@ -389,6 +405,22 @@ UpdateReport ekf_update(const Model& model, int mode, ObservationPolicy policy,
   return report;
 }
 
+}  // namespace detail
+
+template <HybridModel Model>
+UpdateReport ekf_update(const Model& model, int mode, ObservationPolicy policy,
+                        const typename Model::Measurement& y, typename Model::State& x,
+                        Covariance<Model::kStateDim>& P, const typename Model::Measurement* previous_reading) {
+  const typename Model::State x_predicted = x;
+  const Covariance<Model::kStateDim> P_predicted = P;
+  const UpdateReport report = detail::update_in_place(model, mode, policy, y, x, P, previous_reading);
+  if (report.status != FilterStatus::ok) {
+    x = x_predicted;
+    P = P_predicted;
+  }
+  return report;
+}
+
 namespace detail {
 
 /// Relative tolerance of the posterior check (rounding of a semi-definite P).
@@ -406,12 +438,15 @@ inline constexpr double kPosteriorTolerance = 1e-9;
 template <class State, class StateCovariance>
 bool posterior_valid(const State& x, const StateCovariance& P) {
   if (!x.allFinite() || !P.allFinite()) return false;
-  const double largest = P.diagonal().maxCoeff();
-  if (P.diagonal().minCoeff() < -kPosteriorTolerance * std::max(largest, 0.0)) return false;
-  for (Eigen::Index c = 1; c < P.cols(); ++c)
-    for (Eigen::Index r = 0; r < c; ++r)
-      if (P(r, c) * P(r, c) > std::max(P(r, r), 0.0) * std::max(P(c, c), 0.0) * (1.0 + kPosteriorTolerance))
-        return false;
+  const auto variances = P.diagonal().array();
+  if (variances.minCoeff() < -kPosteriorTolerance * std::max(variances.maxCoeff(), 0.0)) return false;
+  // P_ij^2 <= |P_ii| |P_jj| (1 + tolerance), a column at a time (vectorised, no temporary). The
+  // absolute value lets a variance within the tolerance below zero pass, and makes the diagonal
+  // entries' own test (P_jj^2 <= P_jj^2 (1 + tolerance)) always hold.
+  for (Eigen::Index c = 0; c < P.cols(); ++c) {
+    const double bound = std::abs(P(c, c)) * (1.0 + kPosteriorTolerance);
+    if ((P.col(c).array().square() > variances.abs() * bound).any()) return false;
+  }
   return true;
 }
 
@@ -436,12 +471,14 @@ UpdateReport ekf_cycle(const Model& model, int mode, ObservationPolicy policy,
   ekf_predict(model, mode, u, x, P);
   const typename Model::State x_predicted = x;
   const Covariance<Model::kStateDim> P_predicted = P;
-  UpdateReport report = ekf_update(model, mode, policy, y, x, P, previous_reading);
+  UpdateReport report = detail::update_in_place(model, mode, policy, y, x, P, previous_reading);
   if (report.status == FilterStatus::ok && !detail::posterior_valid(x, P)) {
-    x = x_predicted;
-    P = P_predicted;
     report.status = FilterStatus::covariance_not_positive_semidefinite;
     report.log_likelihood = -std::numeric_limits<double>::infinity();
+  }
+  if (report.status != FilterStatus::ok) {
+    x = x_predicted;
+    P = P_predicted;
   }
   return report;
 }
