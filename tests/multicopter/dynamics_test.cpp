@@ -82,5 +82,18 @@ TEST(Dynamics, EulerStepIsEquationFour) {
   EXPECT_TRUE(euler_step(vehicle, 0.01, x, u).isApprox(expected, 1e-15));
 }
 
+TEST(Dynamics, StepWithJacobianGivesTheSameValuesAsTheTwoCalls) {
+  const VehicleParameters vehicle;
+  Random rng(5);
+  for (int trial = 0; trial < 50; ++trial) {
+    const State x = random_state(rng);
+    const Input u = random_input(rng);
+    StateJacobian A = StateJacobian::Constant(7.0);  // every entry must be overwritten
+    const State next = euler_step_with_jacobian(vehicle, 0.01, x, u, A);
+    ASSERT_EQ(next, euler_step(vehicle, 0.01, x, u)) << "trial " << trial;
+    ASSERT_EQ(A, euler_step_jacobian(vehicle, 0.01, x, u)) << "trial " << trial;
+  }
+}
+
 }  // namespace
 }  // namespace copterhealth::multicopter

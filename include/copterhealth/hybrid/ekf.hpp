@@ -191,11 +191,12 @@ UpdateReport sequential_update(const Observation<N, M>& observation, Observation
     report.log_likelihood = -std::numeric_limits<double>::infinity();
     return report;
   };
-  // The rank-1 updates run on the whole fixed-size matrix (vectorised, branch-free; Eigen's
-  // lower-triangle rankUpdate, with a loop of varying length per column, cost twice as much),
-  // and the lower triangle is mirrored onto the upper one at the end: the prediction
-  // A P A^T + Q is symmetric only to rounding, and the two triangles of a rank-1 update round
-  // differently, but this way none of that can accumulate from step to step.
+  // The rank-1 updates run on the whole fixed-size matrix (vectorised and branch-free: Eigen's
+  // lower-triangle rankUpdate, with run-time segment lengths, cost twice as much, a plain loop
+  // over the triangle more instructions still), and the lower triangle is mirrored onto the
+  // upper one at the end: the prediction A P A^T + Q is symmetric only to rounding, and the two
+  // triangles of a rank-1 update round differently, but this way none of that can accumulate
+  // from step to step.
   // log det S = sum log s_i is taken as the log of the product of the s_i (one log instead of
   // one per row), flushed into the sum before it could leave the range of normal numbers.
   constexpr double kProductLimit = 1e100;
@@ -269,21 +270,37 @@ UpdateReport sequential_update(const Observation<N, M>& observation, Observation
 
 }  // namespace detail
 
+namespace detail {
+
+/// P = A P A^T + Q (P symmetric).
+template <class JacobianType, int N>
+void propagate_covariance(const JacobianType& A, const Covariance<N>& Q, Covariance<N>& P) {
+  if constexpr (N != Eigen::Dynamic) {
+    if (!sparse_propagate(A, P)) P = product(product(A, P), A.transpose());
+    P += Q;
+  } else {
+    P = product(product(A, P), A.transpose()) + Q;
+  }
+}
+
+}  // namespace detail
+
 /// Table 2 steps 2.1-2.2, in place: x = f_j(x0, u), P = A_j P0 A_j^T + Q_j with A_j = df_j/dx at
-/// (x0, u). (Q_j is the model's Gamma_w Q_j Gamma_w^T.)
+/// (x0, u). (Q_j is the model's Gamma_w Q_j Gamma_w^T.) A model that computes f_j and A_j
+/// together (HasTransitionWithJacobian, model.hpp) is asked for both in one call.
 template <HybridModel Model>
 void ekf_predict(const Model& model, int mode, const typename Model::Input& u,
                  typename Model::State& x, Covariance<Model::kStateDim>& P) {
-  // The Jacobian is taken at x0, before x is overwritten.
-  const auto& A = model.transition_jacobian(mode, x, u);
   constexpr int N = Model::kStateDim;
-  if constexpr (N != Eigen::Dynamic) {
-    if (!detail::sparse_propagate(A, P)) P = detail::product(detail::product(A, P), A.transpose());
-    P += model.process_noise(mode);
+  if constexpr (HasTransitionWithJacobian<Model>) {
+    Jacobian<N, N> A(model.state_dim(), model.state_dim());
+    x = model.transition_with_jacobian(mode, x, u, A);
+    detail::propagate_covariance(A, model.process_noise(mode), P);
   } else {
-    P = detail::product(detail::product(A, P), A.transpose()) + model.process_noise(mode);
+    // The Jacobian is taken at x0, before x is overwritten.
+    detail::propagate_covariance(model.transition_jacobian(mode, x, u), model.process_noise(mode), P);
+    x = model.transition(mode, x, u);
   }
-  x = model.transition(mode, x, u);
 }
 
 /// Table 2 steps 2.3-2.7 and 3.1, in place, under an observation policy (options.hpp):
@@ -437,17 +454,21 @@ inline constexpr double kPosteriorTolerance = 1e-9;
 /// P = 0. (An LDL^T factorisation per mode and step cost ~40% of the 4-mode IMM cycle.)
 template <class State, class StateCovariance>
 bool posterior_valid(const State& x, const StateCovariance& P) {
-  if (!x.allFinite() || !P.allFinite()) return false;
   const auto variances = P.diagonal().array();
+  if (!x.allFinite() || !variances.allFinite()) return false;
   if (variances.minCoeff() < -kPosteriorTolerance * std::max(variances.maxCoeff(), 0.0)) return false;
-  // P_ij^2 <= |P_ii| |P_jj| (1 + tolerance), a column at a time (vectorised, no temporary). The
-  // absolute value lets a variance within the tolerance below zero pass, and makes the diagonal
-  // entries' own test (P_jj^2 <= P_jj^2 (1 + tolerance)) always hold.
+  // P_ij^2 <= |P_ii| |P_jj| (1 + tolerance) for every entry, in one pass without a branch per
+  // entry. The absolute values let a variance within the tolerance below zero pass and make the
+  // diagonal's own test (P_jj^2 <= P_jj^2 (1 + tolerance)) hold. With finite variances a NaN or
+  // infinite P_ij fails its comparison, so this also checks that P is finite. (Whole-matrix
+  // Eigen expressions of the same test executed more instructions.)
+  const Eigen::Matrix<double, StateCovariance::RowsAtCompileTime, 1> magnitudes = variances.abs();
+  bool valid = true;
   for (Eigen::Index c = 0; c < P.cols(); ++c) {
-    const double bound = std::abs(P(c, c)) * (1.0 + kPosteriorTolerance);
-    if ((P.col(c).array().square() > variances.abs() * bound).any()) return false;
+    const double bound = magnitudes[c] * (1.0 + kPosteriorTolerance);
+    for (Eigen::Index r = 0; r < P.rows(); ++r) valid &= P(r, c) * P(r, c) <= magnitudes[r] * bound;
   }
-  return true;
+  return valid;
 }
 
 }  // namespace detail

@@ -98,4 +98,15 @@ concept HybridModel = requires(const Model& model, const typename Model::State& 
   } -> std::convertible_to<Observation<Model::kStateDim, Model::kMeasurementDim>>;
 };
 
+/// Optional: a model whose f_j and A_j share work (the multicopter's trigonometry) also offers
+///   State transition_with_jacobian(mode, x, u, A&)   returns f_j(x, u), writes A_j at (x, u),
+/// with the same values as transition() and transition_jacobian(); the EKF then calls it once
+/// instead of the two.
+template <class Model>
+concept HasTransitionWithJacobian =
+    HybridModel<Model> && requires(const Model& model, const typename Model::State& x, const typename Model::Input& u,
+                                   int mode, Jacobian<Model::kStateDim, Model::kStateDim>& A) {
+      { model.transition_with_jacobian(mode, x, u, A) } -> std::convertible_to<typename Model::State>;
+    };
+
 }  // namespace copterhealth::hybrid

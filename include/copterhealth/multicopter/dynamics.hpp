@@ -20,4 +20,9 @@ State euler_step(const VehicleParameters& vehicle, double T, const State& x, con
 StateJacobian euler_step_jacobian(const VehicleParameters& vehicle, double T, const State& x,
                                   const Input& u);
 
+/// f(x, u) and A = df/dx at (x, u) at once: the same values as euler_step and
+/// euler_step_jacobian, with the trigonometry of the attitude computed once for both.
+State euler_step_with_jacobian(const VehicleParameters& vehicle, double T, const State& x, const Input& u,
+                               StateJacobian& A);
+
 }  // namespace copterhealth::multicopter

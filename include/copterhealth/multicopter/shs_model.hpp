@@ -47,6 +47,10 @@ class BasicShsModel {
   StateJacobian transition_jacobian(int, const State& x, const Input& u) const {
     return euler_step_jacobian(vehicle_, T_, x, u);
   }
+  /// Both at once, the attitude's sines and cosines computed once (hybrid::HasTransitionWithJacobian).
+  State transition_with_jacobian(int, const State& x, const Input& u, StateJacobian& A) const {
+    return euler_step_with_jacobian(vehicle_, T_, x, u, A);
+  }
   const StateCovariance& process_noise(int) const { return process_noise_; }
   const ObservationType& observation(int mode) const { return observations_[static_cast<std::size_t>(mode)]; }
 
@@ -78,6 +82,7 @@ using StuckAwareShsModel = BasicShsModel<true>;
 
 static_assert(hybrid::HybridModel<ShsModel>);
 static_assert(hybrid::HybridModel<StuckAwareShsModel>);
+static_assert(hybrid::HasTransitionWithJacobian<ShsModel>);
 
 /// The 0-based mode of the paper's model for a health status.
 constexpr int mode_of(HealthStatus status) { return static_cast<int>(status) - 1; }
