@@ -13,6 +13,17 @@
 
 namespace copterhealth::evaluation {
 
+void RecordedFlight::sort_by_time() {
+  evaluation::sort_by_time(imu);
+  evaluation::sort_by_time(gps);
+  evaluation::sort_by_time(baro_altitude);
+  evaluation::sort_by_time(magnetometer);
+  evaluation::sort_by_time(attitude);
+  evaluation::sort_by_time(setpoint);
+  evaluation::sort_by_time(autopilot_position);
+  evaluation::sort_by_time(autopilot_status);
+}
+
 using multicopter::ImuModel;
 using namespace multicopter::imu;
 

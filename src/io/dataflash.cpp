@@ -287,16 +287,7 @@ RecordedFlight read_dataflash_flight(const DataFlashLog& log, const std::string&
     flight.notes.push_back("declination: COMPASS_DEC = " + std::to_string(dec->second) + " rad");
   }
   flight.notes.push_back("setpoints: none mapped (reference: EKF1 position)");
-  auto by_time = [](auto& v) {
-    std::stable_sort(v.begin(), v.end(), [](const auto& a, const auto& b) { return a.t < b.t; });
-  };
-  by_time(flight.imu);
-  by_time(flight.gps);
-  by_time(flight.baro_altitude);
-  by_time(flight.magnetometer);
-  by_time(flight.attitude);
-  by_time(flight.autopilot_position);
-  by_time(flight.autopilot_status);
+  flight.sort_by_time();
   return flight;
 }
 

@@ -62,11 +62,6 @@ bool has_field(const ULog& log, const std::string& topic, const std::string& fie
 
 double seconds(std::uint64_t us) { return static_cast<double>(us) * 1e-6; }
 
-template <class Sample>
-void sort_by_time(std::vector<Sample>& samples) {
-  std::stable_sort(samples.begin(), samples.end(), [](const Sample& a, const Sample& b) { return a.t < b.t; });
-}
-
 constexpr double kInvalidRelative = 2147483647.0;  // PX4's "no sample" timestamp_relative
 
 }  // namespace
@@ -197,11 +192,11 @@ RecordedFlight read_px4_flight(const ULog& log) {
   if (auto lp = columns(log, "vehicle_local_position", {"x", "y", "z"}))
     for (std::size_t i = 0; i < lp->size(); ++i)
       local.push_back({seconds(lp->timestamps[i]), Vector3((*lp)(0, i), (*lp)(1, i), (*lp)(2, i))});
-  sort_by_time(local);
+  evaluation::sort_by_time(local);
 
   // Align the GPS heights (and, without the autopilot's origin, the horizontal position) with
   // the autopilot's local frame at the first fix.
-  sort_by_time(flight.gps);
+  evaluation::sort_by_time(flight.gps);  // before the alignment below
   const bool autopilot_origin =
       std::any_of(flight.notes.begin(), flight.notes.end(), [](const std::string& n) { return n.find("autopilot's origin") != std::string::npos; });
   if (!local.empty()) {
@@ -253,12 +248,7 @@ RecordedFlight read_px4_flight(const ULog& log) {
     flight.notes.push_back("declination: 0 (EKF2_MAG_DECL not logged)");
   }
 
-  sort_by_time(flight.imu);
-  sort_by_time(flight.baro_altitude);
-  sort_by_time(flight.magnetometer);
-  sort_by_time(flight.attitude);
-  sort_by_time(flight.setpoint);
-  sort_by_time(flight.autopilot_status);
+  flight.sort_by_time();
   return flight;
 }
 

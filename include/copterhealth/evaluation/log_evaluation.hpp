@@ -5,6 +5,7 @@
 // This layer knows nothing of files: io/px4_flight.hpp fills a RecordedFlight from a ULog.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <functional>
 #include <limits>
@@ -19,6 +20,13 @@
 namespace copterhealth::evaluation {
 
 inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+/// A series of samples with a time member t, in time order (a stable sort: samples with equal
+/// times keep their order).
+template <class Sample>
+void sort_by_time(std::vector<Sample>& series) {
+  std::stable_sort(series.begin(), series.end(), [](const Sample& a, const Sample& b) { return a.t < b.t; });
+}
 
 /// A recorded flight as plain data: times in seconds (the log's clock), positions in a local
 /// NED frame [m] whose origin the reader chose (RecordedFlight::notes says which).
@@ -54,6 +62,9 @@ struct RecordedFlight {
   std::vector<AutopilotStatus> autopilot_status;
   double declination = 0.0;              // magnetic declination [rad], east positive
   std::vector<std::string> notes;        // what the reader chose (topics, origin, declination)
+
+  /// Puts every series in time order (evaluation::sort_by_time). The log readers call it last.
+  void sort_by_time();
 };
 
 /// The gates of the test ratios, PX4's defaults (EKF2_GPS_P_GATE, EKF2_GPS_V_GATE,

@@ -268,10 +268,6 @@ UpdateReport sequential_update(const Observation<N, M>& observation, Observation
   return report;
 }
 
-}  // namespace detail
-
-namespace detail {
-
 /// P = A P A^T + Q (P symmetric).
 template <class JacobianType, int N>
 void propagate_covariance(const JacobianType& A, const Covariance<N>& Q, Covariance<N>& P) {
