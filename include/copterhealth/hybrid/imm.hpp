@@ -40,6 +40,15 @@ namespace copterhealth::hybrid {
 /// the floor comes back after about -log(1e-300) = 691 nats of evidence in its favour.
 inline constexpr double kModeProbabilityFloor = 1e-300;
 
+/// Terms of the interaction's and the fusion's weighted sums (Table 2 steps 1.3-1.4 and 4) whose
+/// weight is below this are left out [choice, docs/imm.md]. The weights of each sum add up to 1,
+/// so such a term is below 1e-200 relative to the weights and cannot change a rounded sum unless
+/// the state or covariance it weighs is some 1e180 times larger than the result. What it avoids:
+/// a mode at the floor gives weights near 1e-300, whose products with covariance entries below
+/// 1e-8 are subnormal numbers, each operation on which costs about a hundred cycles on Intel
+/// cores (the 7-mode cycle ran 3x slower for it).
+inline constexpr double kNegligibleWeight = 1e-200;
+
 namespace detail {
 
 /// log(sum_i exp(v_i)), exact for entries of very different size; -inf when all are -inf.
@@ -177,12 +186,14 @@ class Imm {
       const std::size_t jj = index(j);
       // Step 1.3: x0_j = sum_i mu_ij x_i(k-1|k-1).
       mixed_x_[jj].setZero();
-      for (int i = 0; i < mode_count_; ++i) mixed_x_[jj] += mixing_(i, j) * x_[index(i)];
+      for (int i = 0; i < mode_count_; ++i)
+        if (mixing_(i, j) >= kNegligibleWeight) mixed_x_[jj] += mixing_(i, j) * x_[index(i)];
       // Step 1.4.
       switch (options_.covariance) {
         case CovarianceSetting::mixed:  // Table 2: sum_i mu_ij [P_i + (x_i - x0_j)(x_i - x0_j)^T]
           mixed_P_[jj].setZero();
           for (int i = 0; i < mode_count_; ++i) {
+            if (mixing_(i, j) < kNegligibleWeight) continue;
             const State spread = x_[index(i)] - mixed_x_[jj];
             mixed_P_[jj] += mixing_(i, j) * (P_[index(i)] + spread * spread.transpose());
           }
@@ -192,7 +203,8 @@ class Imm {
           break;
         case CovarianceSetting::mixed_no_spread:  // Table 3 reading (b): sum_i mu_ij P_i
           mixed_P_[jj].setZero();
-          for (int i = 0; i < mode_count_; ++i) mixed_P_[jj] += mixing_(i, j) * P_[index(i)];
+          for (int i = 0; i < mode_count_; ++i)
+            if (mixing_(i, j) >= kNegligibleWeight) mixed_P_[jj] += mixing_(i, j) * P_[index(i)];
           break;
       }
     }
@@ -232,9 +244,11 @@ class Imm {
   /// Table 2 step 4 (Table 3 step 4 prints only 4.1; the covariance is computed for both).
   void fuse() {
     fused_x_.setZero();
-    for (int j = 0; j < mode_count_; ++j) fused_x_ += mu_[j] * x_[index(j)];
+    for (int j = 0; j < mode_count_; ++j)
+      if (mu_[j] >= kNegligibleWeight) fused_x_ += mu_[j] * x_[index(j)];
     fused_P_.setZero();
     for (int j = 0; j < mode_count_; ++j) {
+      if (mu_[j] < kNegligibleWeight) continue;
       const State spread = x_[index(j)] - fused_x_;
       fused_P_ += mu_[j] * (P_[index(j)] + spread * spread.transpose());
     }
