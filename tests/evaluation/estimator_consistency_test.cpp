@@ -7,6 +7,8 @@
 // - the observation policies that score the full measurement space do not depend on units.
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
 #include <Eigen/Cholesky>
 #include <boost/math/distributions/chi_squared.hpp>
 
@@ -170,17 +172,30 @@ bool symmetric_positive_definite(const StateCovariance& P) {
 
 // Over the whole paper scenario (16 000 steps, every anomaly of Table 5), for the classic and
 // the modified IMM with and without the stuck branch: the mode probabilities stay in [0, 1] and
-// sum to 1, every mode-matched covariance and the fused one stay symmetric positive definite.
+// sum to 1, every mode-matched covariance and the fused one stay symmetric positive definite,
+// and the fused estimate is Table 2 step 4 with every term, those the IMM leaves out for their
+// negligible weight (hybrid::kNegligibleWeight) included, to rounding.
 template <class Model>
 void expect_valid_over_paper_scenario(bool modified) {
   const Scenario scenario = io::load_scenario(
       "paper", {{"estimator.stuck_branch", Model::kModeCount > kHealthStatusCount ? "true" : "false"}});
   ImmObserver<Model> observer(scenario, modified ? modified_imm_options(scenario) : classic_imm_options(scenario),
                               "under test");
-  long bad_probabilities = 0, bad_covariances = 0;
+  long bad_probabilities = 0, bad_covariances = 0, bad_fusions = 0, negligible_steps = 0;
   simulate(scenario, 1, observer, [&](const StepRecord&, const Observer&) {
     const auto& filter = observer.filter();
     const auto& mu = filter.mode_probabilities();
+    State x = State::Zero();
+    for (int j = 0; j < Model::kModeCount; ++j) x += mu[j] * filter.mode_mean(j);
+    StateCovariance P = StateCovariance::Zero();
+    for (int j = 0; j < Model::kModeCount; ++j) {
+      const State spread = filter.mode_mean(j) - x;
+      P += mu[j] * (filter.mode_covariance(j) + spread * spread.transpose());
+    }
+    if ((x - filter.mean()).cwiseAbs().maxCoeff() > 1e-13 * (1.0 + x.cwiseAbs().maxCoeff()) ||
+        (P - filter.covariance()).cwiseAbs().maxCoeff() > 1e-13 * P.cwiseAbs().maxCoeff())
+      ++bad_fusions;
+    if (mu.minCoeff() < hybrid::kNegligibleWeight) ++negligible_steps;
     if (std::abs(mu.sum() - 1.0) > 1e-9 || mu.minCoeff() < 0.0 || mu.maxCoeff() > 1.0) ++bad_probabilities;
     for (int j = 0; j < Model::kModeCount; ++j)
       if (!symmetric_positive_definite(filter.mode_covariance(j))) ++bad_covariances;
@@ -188,6 +203,11 @@ void expect_valid_over_paper_scenario(bool modified) {
   });
   EXPECT_EQ(bad_probabilities, 0);
   EXPECT_EQ(bad_covariances, 0);
+  EXPECT_EQ(bad_fusions, 0);
+  // The stuck modes sit at the probability floor most of the flight: the shortcut is taken.
+  if (Model::kModeCount > kHealthStatusCount) EXPECT_GT(negligible_steps, 1000);
+  std::printf("%d modes, %s IMM: %ld of 16000 steps with a negligible weight in the fusion\n", Model::kModeCount,
+              modified ? "modified" : "classic", negligible_steps);
 }
 
 TEST(EstimatorInvariants, ProbabilitiesAndCovariancesValidOverThePaperScenario) {
