@@ -276,6 +276,28 @@ TEST(EkfUpdate, ReportsANonFiniteLikelihood) {
   EXPECT_EQ(P, c.P);
 }
 
+TEST(EkfCycle, ReportsAnIndefinitePosteriorAndKeepsThePrediction) {
+  // P0 with a correlation of 2 between p and v: positive variances, indefinite. The prediction
+  // stays indefinite, S = H P H^T + R stays positive definite (the rows read p, p and psi), and
+  // the update takes P_vv to P_vv - P_pv^2 / (P_pp + 0.008) = 0.971 - 2.07^2 / 1.42 = -2.05 by
+  // hand (0.008 the two p rows' combined variance): the posterior check refuses it.
+  const SensorFaultModel model;
+  Vector<3> x(0.0, 1.0, 0.0);
+  Covariance<3> P;
+  P << 1.0, 2.0, 0.0,
+       2.0, 1.0, 0.0,
+       0.0, 0.0, 1e-3;
+  Vector<3> x_predicted = x;
+  Covariance<3> P_predicted = P;
+  ekf_predict(model, 0, {}, x_predicted, P_predicted);
+  ASSERT_LT(P_predicted(0, 0) * P_predicted(1, 1) - P_predicted(0, 1) * P_predicted(0, 1), 0.0);
+  const UpdateReport report = ekf_cycle(model, 0, ObservationPolicy::drop, {}, Vector<3>(0.1, 0.1, 0.08), x, P);
+  EXPECT_EQ(report.status, FilterStatus::covariance_not_positive_semidefinite);
+  EXPECT_EQ(report.log_likelihood, -std::numeric_limits<double>::infinity());
+  EXPECT_EQ(x, x_predicted);
+  EXPECT_EQ(P, P_predicted);
+}
+
 TEST(Ekf, MatchesTheTextbookKalmanFilterOverManySteps) {
   const auto modes = testing::random_linear_modes(3, 2, 1, 7);
   const LinearJumpMarkovModel model(modes);
@@ -322,7 +344,7 @@ TEST(Ekf, PosteriorCheckAcceptsSemiDefiniteAndRefusesWhatNoCovarianceCanBe) {
   correlated(0, 1) = correlated(1, 0) = 0.999 * std::sqrt(P(0, 0) * P(1, 1));
   EXPECT_TRUE(posterior_valid(x, correlated));
   Covariance<3> infinite = P;
-  infinite(1, 2) = std::numeric_limits<double>::infinity();
+  infinite(1, 2) = infinite(2, 1) = std::numeric_limits<double>::infinity();
   EXPECT_FALSE(posterior_valid(x, infinite));
   EXPECT_FALSE(posterior_valid(Vector<3>(1.0, kNaN, 0.0), P));
   // The same on a dynamic-size matrix (the JSON model's filters).

@@ -155,7 +155,6 @@ TEST(NumericalRobustness, ExtremeNoiseOnEverySensorIsReportedNeverSilentlyNaN) {
     Ekf<SensorFaultModel> ekf(model);
     ekf.reset(Vector<3>(0.0, 1.0, 0.0), Vector<3>(0.01, 0.01, 0.001).asDiagonal());
     bool imm_failed = false, ekf_failed = false;
-    FilterStatus ekf_failure = FilterStatus::ok;
     for (std::size_t k = 0; k < flight.measurements.size(); ++k) {
       Vector<3> y = flight.measurements[k];
       if (k >= 100 && k < 300) y += noise_std * random.normal<3>(Vector<3>::Ones());
@@ -178,16 +177,14 @@ TEST(NumericalRobustness, ExtremeNoiseOnEverySensorIsReportedNeverSilentlyNaN) {
                       status == FilterStatus::covariance_not_positive_semidefinite);
           EXPECT_GE(k, 100u) << "the EKF failed before the noise started";
           ekf_failed = true;
-          ekf_failure = status;
         }
       }
     }
-    // The case that was passed on as ok before ekf_cycle checked the posterior: at std 1e4 the
-    // diverged EKF's updated P came out of the Joseph form indefinite (P_vv < 0) while its S
-    // was still positive definite.
-    if (noise_std == 1e4) {
-      EXPECT_EQ(ekf_failure, FilterStatus::covariance_not_positive_semidefinite);
-    }
+    // Which check catches the diverged EKF first depends on rounding: until session 5 at std 1e4
+    // its updated P came out of the Joseph form indefinite while S was still positive definite
+    // (the case that was passed on as ok before ekf_cycle checked the posterior); since the
+    // prediction writes only its lower triangle it is S that fails first. That path has its
+    // own hand-made case: EkfCycle.ReportsAnIndefinitePosteriorAndKeepsThePrediction.
     std::cout << "[          ] noise std " << noise_std << ": IMM " << (imm_failed ? "reported a failure" : "ok throughout")
               << ", EKF " << (ekf_failed ? "reported a failure" : "ok throughout") << "\n";
   }

@@ -96,8 +96,13 @@ TEST(FilterStructure, SparsePredictIsTheDenseProductBitForBit) {
     const StateCovariance dense =
         hybrid::detail::product(hybrid::detail::product(A, P), A.transpose()) + model.process_noise(0);
     hybrid::ekf_predict(model, 0, u, x, P);
+    // The lower triangle is the dense product's, the upper one its mirror (the dense product is
+    // symmetric only to rounding).
     for (int a = 0; a < 12; ++a)
-      for (int b = 0; b < 12; ++b) ASSERT_EQ(P(a, b), dense(a, b)) << trial << " " << a << " " << b;
+      for (int b = 0; b <= a; ++b) {
+        ASSERT_EQ(P(a, b), dense(a, b)) << trial << " " << a << " " << b;
+        ASSERT_EQ(P(b, a), P(a, b)) << trial << " " << a << " " << b;
+      }
   }
   // A dense matrix is refused (the caller then takes the dense product).
   Matrix<12, 12> dense_matrix;

@@ -26,6 +26,7 @@
 #include <Eigen/Cholesky>
 
 #include "copterhealth/core/angle.hpp"
+#include "copterhealth/hybrid/lower_triangle.hpp"
 #include "copterhealth/hybrid/model.hpp"
 #include "copterhealth/hybrid/options.hpp"
 
@@ -114,10 +115,11 @@ void mask_innovation(const Observation<N, M>& observation, const Vector<M>& resi
 /// P = A P A^T skipping the entries of A that are exactly zero, when at most kSparseShare of
 /// them are not (the multicopter's Jacobian has 45 of 144): returns false, P untouched, for a
 /// denser A. P must be symmetric (every covariance the filters make is, exactly): row c of P is
-/// read as its column c, so every operation runs down contiguous columns. Each coefficient sums
-/// the same nonzero products in the same (ascending) order as the dense coefficient-based
-/// product, which only adds exact zeros besides, so the result is the dense one bit for bit
-/// (for finite A and P; the compiler may contract either differently).
+/// read as its column c, so every operation runs down contiguous columns. Only the lower
+/// triangle of the result is computed, and mirrored (P leaves exactly symmetric). Each of its
+/// coefficients sums the same nonzero products in the same (ascending) order as the dense
+/// coefficient-based product, which only adds exact zeros besides, so the lower triangle is the
+/// dense one bit for bit (for finite A and P; the compiler may contract either differently).
 inline constexpr double kSparseShare = 0.5;
 
 template <class JacobianType, int N>
@@ -140,19 +142,23 @@ bool sparse_propagate(const JacobianType& A, Covariance<N>& P) {
       B_transposed.col(r).setZero();
       continue;
     }
-    B_transposed.col(r) = A(r, columns[r][0]) * P.col(columns[r][0]);
-    for (int i = 1; i < count[r]; ++i) B_transposed.col(r) += A(r, columns[r][i]) * P.col(columns[r][i]);
+    Vector<N> sum = A(r, columns[r][0]) * P.col(columns[r][0]);  // held in registers
+    for (int i = 1; i < count[r]; ++i) sum += A(r, columns[r][i]) * P.col(columns[r][i]);
+    B_transposed.col(r) = sum;
   }
   const Matrix<N, N> B = B_transposed.transpose();
-  // P = B A^T, column by column: P(:, s) = sum_c B(:, c) A(s, c).
-  for (int s = 0; s < N; ++s) {
-    if (count[s] == 0) {
-      P.col(s).setZero();
-      continue;
+  // P = B A^T, its lower triangle column by column: P(s:, s) = sum_c B(s:, c) A(s, c).
+  for_each_column<N>(N, [&](auto s) {
+    const int row = s;
+    if (count[row] == 0) {
+      lower_column(P, s).setZero();
+      return;
     }
-    P.col(s) = B.col(columns[s][0]) * A(s, columns[s][0]);
-    for (int i = 1; i < count[s]; ++i) P.col(s) += B.col(columns[s][i]) * A(s, columns[s][i]);
-  }
+    auto sum = (from_row(B.col(columns[row][0]), s) * A(row, columns[row][0])).eval();
+    for (int i = 1; i < count[row]; ++i) sum += from_row(B.col(columns[row][i]), s) * A(row, columns[row][i]);
+    lower_column(P, s) = sum;
+  });
+  mirror_lower(P);
   return true;
 }
 
@@ -191,18 +197,17 @@ UpdateReport sequential_update(const Observation<N, M>& observation, Observation
     report.log_likelihood = -std::numeric_limits<double>::infinity();
     return report;
   };
-  // The rank-1 updates run on the whole fixed-size matrix (vectorised and branch-free: Eigen's
-  // lower-triangle rankUpdate, with run-time segment lengths, cost twice as much, a plain loop
-  // over the triangle more instructions still), and the lower triangle is mirrored onto the
-  // upper one at the end: the prediction A P A^T + Q is symmetric only to rounding, and the two
-  // triangles of a rank-1 update round differently, but this way none of that can accumulate
-  // from step to step.
+  // The rank-1 updates write only the lower triangle, each column's part a fixed-size segment
+  // (lower_triangle.hpp; Eigen's rankUpdate, with run-time segment lengths, cost twice as much as
+  // the whole-matrix update), and P(:, i) is read from it; the lower triangle is mirrored onto
+  // the upper one at the end. Only P's lower triangle is read: the update is that of the
+  // symmetric matrix it defines.
   // log det S = sum log s_i is taken as the log of the product of the s_i (one log instead of
   // one per row), flushed into the sum before it could leave the range of normal numbers.
   constexpr double kProductLimit = 1e100;
   double quadratic = 0.0, log_det = 0.0, pivot_product = 1.0;
   int rows = 0;
-  Vector<N> column;
+  Vector<N> column, gain;
   for (Eigen::Index i = 0; i < m; ++i) {
     if (!has_reading[i]) continue;
     const bool suspect = observation.suspect[i];
@@ -223,12 +228,13 @@ UpdateReport sequential_update(const Observation<N, M>& observation, Observation
       log_det += std::log(s);
     }
     ++rows;
-    column = P.col(i);
+    for (Eigen::Index r = 0; r < i; ++r) column[r] = P(i, r);
+    for (Eigen::Index r = i; r < m; ++r) column[r] = P(r, i);
     x += column * (e * inverse);
-    P.noalias() -= (column * inverse) * column.transpose();
+    gain = column * inverse;
+    for_each_column<N>(m, [&](auto c) { lower_column(P, c) -= from_row(gain, c) * column[Eigen::Index{c}]; });
   }
-  for (Eigen::Index c = 1; c < m; ++c)
-    for (Eigen::Index r = 0; r < c; ++r) P(r, c) = P(c, r);
+  mirror_lower(P);
   log_det += std::log(pivot_product);
   report.update_rows = rows;
   if (policy == ObservationPolicy::discard) {
@@ -341,7 +347,17 @@ UpdateReport update_in_place(const Model& model, int mode, ObservationPolicy pol
   const Eigen::Index m = y.size();
 
   RowMask<M> has_reading(m);
-  Vector<M> residual = y - observation.H * x;
+  Vector<M> residual;
+  if constexpr (N == M) {
+    // H = I (Observation::identity_H): y - x, without the 12 x 12 product (which equals x
+    // exactly for finite x).
+    if (observation.identity_H)
+      residual = y - x;
+    else
+      residual = y - observation.H * x;
+  } else {
+    residual = y - observation.H * x;
+  }
   for (Eigen::Index i = 0; i < m; ++i) {
     has_reading[i] = !std::isnan(y[i]);
     if (has_reading[i] && observation.angular[i]) residual[i] = wrap_angle(residual[i], observation.full_turn);
@@ -439,7 +455,8 @@ namespace detail {
 /// Relative tolerance of the posterior check (rounding of a semi-definite P).
 inline constexpr double kPosteriorTolerance = 1e-9;
 
-/// Whether x is finite and P finite and passes two necessary conditions of positive
+/// Whether x is finite and P (symmetric: only its lower triangle is read, as every posterior
+/// the updates make is exactly symmetric) finite and passes two necessary conditions of positive
 /// semi-definiteness, up to rounding: every variance P_ii >= -kPosteriorTolerance max_k P_kk, and
 /// every 2 x 2 principal minor non-negative, P_ij^2 <= P_ii P_jj (1 + kPosteriorTolerance).
 /// O(N^2): the check ekf_cycle makes of every posterior, on the hot path. A P that fails is not
@@ -460,10 +477,11 @@ bool posterior_valid(const State& x, const StateCovariance& P) {
   // Eigen expressions of the same test executed more instructions.)
   const Eigen::Matrix<double, StateCovariance::RowsAtCompileTime, 1> magnitudes = variances.abs();
   bool valid = true;
-  for (Eigen::Index c = 0; c < P.cols(); ++c) {
+  for_each_column<StateCovariance::RowsAtCompileTime>(P.cols(), [&](auto column) {
+    const Eigen::Index c = column;
     const double bound = magnitudes[c] * (1.0 + kPosteriorTolerance);
-    for (Eigen::Index r = 0; r < P.rows(); ++r) valid &= P(r, c) * P(r, c) <= magnitudes[r] * bound;
-  }
+    for (Eigen::Index r = c; r < P.rows(); ++r) valid &= P(r, c) * P(r, c) <= magnitudes[r] * bound;
+  });
   return valid;
 }
 

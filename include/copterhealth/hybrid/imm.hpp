@@ -195,8 +195,9 @@ class Imm {
           for (int i = 0; i < mode_count_; ++i) {
             if (mixing_(i, j) < kNegligibleWeight) continue;
             const State spread = x_[index(i)] - mixed_x_[jj];
-            mixed_P_[jj] += mixing_(i, j) * (P_[index(i)] + spread * spread.transpose());
+            add_lower(mixed_P_[jj], mixing_(i, j), P_[index(i)], spread);
           }
+          detail::mirror_lower(mixed_P_[jj]);
           break;
         case CovarianceSetting::own:  // Table 3 reading (a): P0_j = P_j(k-1|k-1)
           mixed_P_[jj] = P_[jj];
@@ -204,7 +205,8 @@ class Imm {
         case CovarianceSetting::mixed_no_spread:  // Table 3 reading (b): sum_i mu_ij P_i
           mixed_P_[jj].setZero();
           for (int i = 0; i < mode_count_; ++i)
-            if (mixing_(i, j) >= kNegligibleWeight) mixed_P_[jj] += mixing_(i, j) * P_[index(i)];
+            if (mixing_(i, j) >= kNegligibleWeight) add_lower(mixed_P_[jj], mixing_(i, j), P_[index(i)]);
+          detail::mirror_lower(mixed_P_[jj]);
           break;
       }
     }
@@ -250,8 +252,24 @@ class Imm {
     for (int j = 0; j < mode_count_; ++j) {
       if (mu_[j] < kNegligibleWeight) continue;
       const State spread = x_[index(j)] - fused_x_;
-      fused_P_ += mu_[j] * (P_[index(j)] + spread * spread.transpose());
+      add_lower(fused_P_, mu_[j], P_[index(j)], spread);
     }
+    detail::mirror_lower(fused_P_);
+  }
+
+  /// The lower triangle of `sum` += weight [P + spread spread^T]: a term of Table 2 steps 1.4
+  /// and 4.2, whose callers mirror the sum once it is complete (lower_triangle.hpp). The P_j are
+  /// symmetric (ekf_cycle's posteriors are, exactly; a prediction kept after a failed update is
+  /// read through its lower triangle).
+  static void add_lower(StateCovariance& sum, double weight, const StateCovariance& P, const State& spread) {
+    detail::for_each_column<kStateDim>(sum.cols(), [&](auto c) {
+      detail::lower_column(sum, c) +=
+          weight * (detail::lower_column(P, c) + detail::from_row(spread, c) * spread[Eigen::Index{c}]);
+    });
+  }
+  /// The same without the spread term (Table 3 step 1.4, reading (b)).
+  static void add_lower(StateCovariance& sum, double weight, const StateCovariance& P) {
+    detail::for_each_column<kStateDim>(sum.cols(), [&](auto c) { detail::lower_column(sum, c) += weight * detail::lower_column(P, c); });
   }
 
   /// Table 2 step 3.3.
