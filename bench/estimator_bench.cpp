@@ -19,36 +19,17 @@
 #include <vector>
 
 #include "copterhealth/evaluation/case_study.hpp"
-#include "copterhealth/health/region_probability.hpp"
 #include "copterhealth/io/scenario_file.hpp"
-#include "copterhealth/multicopter/estimator_observers.hpp"
-#include "copterhealth/multicopter/observers.hpp"
-#include "copterhealth/multicopter/simulator.hpp"
+#include "paper_flight.hpp"
 
 namespace {
 
 using namespace copterhealth;
 using namespace copterhealth::multicopter;
 
-struct Recorded {
-  Scenario scenario;
-  std::vector<Input> u;
-  std::vector<Measurement> y;
-  std::vector<Vector3> mission_point;
-};
-
-const Recorded& recorded() {
-  static const Recorded data = [] {
-    Recorded r{io::load_scenario("paper"), {}, {}, {}};
-    const auto observer = make_observer("modified-imm", r.scenario);
-    simulate(r.scenario, 1, *observer, [&](const StepRecord& step, const Observer&) {
-      r.u.push_back(step.u);
-      r.y.push_back(step.y);
-      r.mission_point.push_back(step.mission->position);
-    });
-    return r;
-  }();
-  return data;
+const bench::PaperFlight& recorded() {
+  static const bench::PaperFlight flight = bench::record_flight(io::load_scenario("paper"), "modified-imm");
+  return flight;
 }
 
 StateCovariance initial_covariance(const Scenario& scenario) {
@@ -56,7 +37,7 @@ StateCovariance initial_covariance(const Scenario& scenario) {
 }
 
 void BM_EkfStep(benchmark::State& loop) {
-  const Recorded& r = recorded();
+  const bench::PaperFlight& r = recorded();
   hybrid::Ekf<ShsModel> ekf(ShsModel(r.scenario));
   ekf.reset(r.scenario.initial_state, initial_covariance(r.scenario));
   std::size_t k = 0;
@@ -71,23 +52,10 @@ void BM_EkfStep(benchmark::State& loop) {
 }
 BENCHMARK(BM_EkfStep);
 
-/// H(k) of an IMM's mixture of position Gaussians (eq. 13-14), as the flight evaluation computes it
-/// (flight_evaluation.cpp: same tolerance).
-template <class Model>
-double mixture_health(const hybrid::Imm<Model>& imm, const Recorded& r, std::size_t k) {
-  std::array<health::MixtureComponent, Model::kModeCount> components;
-  for (int j = 0; j < Model::kModeCount; ++j)
-    components[j] = {imm.mode_probabilities()[j], position(imm.mode_mean(j)), position_covariance(imm.mode_covariance(j))};
-  health::Region region = health::Region::ball;
-  health::parse(r.scenario.health.region, region);
-  return health::mixture_probability(region, components, r.mission_point[k], r.scenario.health.eps,
-                                     health::kFlightHealthTolerance);
-}
-
 /// One IMM cycle followed by the health degree of its mixture (Table 3 steps 1-6).
 template <class Model>
 void imm_cycle(benchmark::State& loop, const hybrid::ImmOptions& options, bool with_health) {
-  const Recorded& r = recorded();
+  const bench::PaperFlight& r = recorded();
   const Model model(r.scenario);
   auto make = [&] {
     return hybrid::Imm<Model>(model, options, Model::transition_matrix(r.scenario.estimator),
@@ -102,7 +70,7 @@ void imm_cycle(benchmark::State& loop, const hybrid::ImmOptions& options, bool w
       imm = make();
     }
     imm.step(r.u[k], r.y[k]);
-    if (with_health) benchmark::DoNotOptimize(mixture_health(imm, r, k));
+    if (with_health) benchmark::DoNotOptimize(bench::health_degree(bench::position_mixture(imm), r, k));
     benchmark::DoNotOptimize(imm.mean());
     ++k;
   }
@@ -132,24 +100,19 @@ BENCHMARK(BM_StuckAwareImmCycle);
 /// H(k) alone, for the mixtures the 4-mode modified IMM produces along the flight (computed
 /// once, outside the timing).
 void BM_MixtureHealthDegree(benchmark::State& loop) {
-  const Recorded& r = recorded();
+  const bench::PaperFlight& r = recorded();
   const ShsModel model(r.scenario);
   hybrid::Imm<ShsModel> imm(model, modified_imm_options(r.scenario), ShsModel::transition_matrix(r.scenario.estimator),
                             ShsModel::initial_probabilities(r.scenario.estimator), r.scenario.initial_state,
                             initial_covariance(r.scenario));
-  using Mixture = std::array<health::MixtureComponent, kHealthStatusCount>;
-  std::vector<Mixture> mixtures;
+  std::vector<std::array<health::MixtureComponent, ShsModel::kModeCount>> mixtures;
   for (std::size_t k = 0; k < r.u.size(); ++k) {
     imm.step(r.u[k], r.y[k]);
-    Mixture& m = mixtures.emplace_back();
-    for (int j = 0; j < kHealthStatusCount; ++j)
-      m[j] = {imm.mode_probabilities()[j], position(imm.mode_mean(j)), position_covariance(imm.mode_covariance(j))};
+    mixtures.push_back(bench::position_mixture(imm));
   }
   std::size_t k = 0;
   for (auto _ : loop) {
-    benchmark::DoNotOptimize(
-        health::mixture_probability(health::Region::ball, mixtures[k], r.mission_point[k], r.scenario.health.eps,
-                                    health::kFlightHealthTolerance));
+    benchmark::DoNotOptimize(bench::health_degree(mixtures[k], r, k));
     k = (k + 1) % mixtures.size();
   }
 }

@@ -205,7 +205,9 @@ void expect_valid_over_paper_scenario(bool modified) {
   EXPECT_EQ(bad_covariances, 0);
   EXPECT_EQ(bad_fusions, 0);
   // The stuck modes sit at the probability floor most of the flight: the shortcut is taken.
-  if (Model::kModeCount > kHealthStatusCount) EXPECT_GT(negligible_steps, 1000);
+  if (Model::kModeCount > kHealthStatusCount) {
+    EXPECT_GT(negligible_steps, 1000);
+  }
   std::printf("%d modes, %s IMM: %ld of 16000 steps with a negligible weight in the fusion\n", Model::kModeCount,
               modified ? "modified" : "classic", negligible_steps);
 }

@@ -76,11 +76,14 @@ auto lower_column(Matrix& P, C c) {
   }
 }
 
-/// Copies the lower triangle of the square matrix P onto its upper triangle.
+/// Copies the lower triangle of the square matrix P onto its upper triangle: column c's part
+/// above the diagonal from row c's part left of it (unrolled for a fixed size).
 template <class Matrix>
 void mirror_lower(Matrix& P) {
-  for (Eigen::Index c = 1; c < P.cols(); ++c)
+  for_each_column<Matrix::RowsAtCompileTime>(P.cols(), [&](auto column) {
+    const Eigen::Index c = column;
     for (Eigen::Index r = 0; r < c; ++r) P(r, c) = P(c, r);
+  });
 }
 
 }  // namespace copterhealth::hybrid::detail
