@@ -26,7 +26,8 @@ int main(int argc, char** argv) {
   const bench::PaperFlight flight = bench::record_flight(scenario, "ekf");
   const ShsModel model(scenario);
   const StateCovariance P0 = scenario.measurement_std.variances().asDiagonal();
-  hybrid::Imm<ShsModel> imm(model, classic ? classic_imm_options(scenario) : modified_imm_options(scenario), ShsModel::transition_matrix(scenario.estimator),
+  const hybrid::ImmOptions options = classic ? classic_imm_options(scenario) : modified_imm_options(scenario);
+  hybrid::Imm<ShsModel> imm(model, options, ShsModel::transition_matrix(scenario.estimator),
                             ShsModel::initial_probabilities(scenario.estimator), scenario.initial_state, P0);
   double checksum = 0.0;
   for (long k = 0; k < cycles; ++k) {

@@ -269,7 +269,8 @@ class Imm {
   }
   /// The same without the spread term (Table 3 step 1.4, reading (b)).
   static void add_lower(StateCovariance& sum, double weight, const StateCovariance& P) {
-    detail::for_each_column<kStateDim>(sum.cols(), [&](auto c) { detail::lower_column(sum, c) += weight * detail::lower_column(P, c); });
+    detail::for_each_column<kStateDim>(sum.cols(),
+                                       [&](auto c) { detail::lower_column(sum, c) += weight * detail::lower_column(P, c); });
   }
 
   /// Table 2 step 3.3.

@@ -1,12 +1,13 @@
 // Symmetric matrices computed through their lower triangle: the covariance updates of the
 // filters (rank-1 updates, weighted sums, A P A^T) write only the entries on and below the
-// diagonal, about 55% of a 12 x 12 matrix, and copy them onto the upper triangle once at the end.
-// This halves the work of each update and leaves the matrix exactly symmetric, so no asymmetry
-// of rounding can build up from step to step.
+// diagonal, rounded out to whole vector packets (first_row), and copy the lower triangle onto
+// the upper one once at the end. For a 12 x 12 matrix with SSE2 that is 84 of 144 entries per
+// update, and the matrix leaves exactly symmetric, so no asymmetry of rounding can build up from
+// step to step.
 //
 // With a fixed size N the columns are visited by a compile-time loop, so that every column's
-// part below the diagonal is a fixed-size segment (rows c .. N-1) which Eigen vectorises with
-// no run-time length; with Eigen::Dynamic the same code runs with run-time segments.
+// part is a fixed-size segment which Eigen vectorises with no run-time length; with
+// Eigen::Dynamic the same code runs with run-time segments (and the exact triangle).
 #pragma once
 
 #include <type_traits>
