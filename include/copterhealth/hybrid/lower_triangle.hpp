@@ -66,15 +66,7 @@ auto from_row(Vector&& v, C c) {
 /// the diagonal, rounded out to whole packets.
 template <class Matrix, class C>
 auto lower_column(Matrix& P, C c) {
-  constexpr int kSize = std::remove_const_t<Matrix>::RowsAtCompileTime;
-  if constexpr (std::is_integral_v<C> || kSize == Eigen::Dynamic) {
-    const auto column = static_cast<Eigen::Index>(c);
-    const auto first = static_cast<Eigen::Index>(first_row<kSize>(static_cast<int>(c)));
-    return P.block(first, column, P.rows() - first, 1);
-  } else {
-    constexpr int kFirst = first_row<kSize>(C::value);
-    return P.template block<kSize - kFirst, 1>(kFirst, C::value);
-  }
+  return from_row(P.col(static_cast<Eigen::Index>(c)), c);
 }
 
 /// Copies the lower triangle of the square matrix P onto its upper triangle: column c's part
