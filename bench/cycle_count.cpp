@@ -24,11 +24,8 @@ int main(int argc, char** argv) {
   Scenario scenario = io::load_scenario("paper");
   scenario.estimator.stuck_branch = false;
   const bench::PaperFlight flight = bench::record_flight(scenario, "ekf");
-  const ShsModel model(scenario);
-  const StateCovariance P0 = scenario.measurement_std.variances().asDiagonal();
-  const hybrid::ImmOptions options = classic ? classic_imm_options(scenario) : modified_imm_options(scenario);
-  hybrid::Imm<ShsModel> imm(model, options, ShsModel::transition_matrix(scenario.estimator),
-                            ShsModel::initial_probabilities(scenario.estimator), scenario.initial_state, P0);
+  hybrid::Imm<ShsModel> imm =
+      bench::make_imm<ShsModel>(scenario, classic ? classic_imm_options(scenario) : modified_imm_options(scenario));
   double checksum = 0.0;
   for (long k = 0; k < cycles; ++k) {
     const std::size_t i = static_cast<std::size_t>(k) % flight.u.size();

@@ -32,19 +32,15 @@ const bench::PaperFlight& recorded() {
   return flight;
 }
 
-StateCovariance initial_covariance(const Scenario& scenario) {
-  return scenario.measurement_std.variances().asDiagonal();
-}
-
 void BM_EkfStep(benchmark::State& loop) {
   const bench::PaperFlight& r = recorded();
   hybrid::Ekf<ShsModel> ekf(ShsModel(r.scenario));
-  ekf.reset(r.scenario.initial_state, initial_covariance(r.scenario));
+  ekf.reset(r.scenario.initial_state, bench::initial_covariance(r.scenario));
   std::size_t k = 0;
   for (auto _ : loop) {
     if (k == r.u.size()) {
       k = 0;
-      ekf.reset(r.scenario.initial_state, initial_covariance(r.scenario));
+      ekf.reset(r.scenario.initial_state, bench::initial_covariance(r.scenario));
     }
     benchmark::DoNotOptimize(ekf.step(r.u[k], r.y[k]));
     ++k;
@@ -56,18 +52,12 @@ BENCHMARK(BM_EkfStep);
 template <class Model>
 void imm_cycle(benchmark::State& loop, const hybrid::ImmOptions& options, bool with_health) {
   const bench::PaperFlight& r = recorded();
-  const Model model(r.scenario);
-  auto make = [&] {
-    return hybrid::Imm<Model>(model, options, Model::transition_matrix(r.scenario.estimator),
-                              Model::initial_probabilities(r.scenario.estimator), r.scenario.initial_state,
-                              initial_covariance(r.scenario));
-  };
-  hybrid::Imm<Model> imm = make();
+  hybrid::Imm<Model> imm = bench::make_imm<Model>(r.scenario, options);
   std::size_t k = 0;
   for (auto _ : loop) {
     if (k == r.u.size()) {
       k = 0;
-      imm = make();
+      imm = bench::make_imm<Model>(r.scenario, options);
     }
     imm.step(r.u[k], r.y[k]);
     if (with_health) benchmark::DoNotOptimize(bench::health_degree(bench::position_mixture(imm), r, k));
@@ -101,10 +91,7 @@ BENCHMARK(BM_StuckAwareImmCycle);
 /// once, outside the timing).
 void BM_MixtureHealthDegree(benchmark::State& loop) {
   const bench::PaperFlight& r = recorded();
-  const ShsModel model(r.scenario);
-  hybrid::Imm<ShsModel> imm(model, modified_imm_options(r.scenario), ShsModel::transition_matrix(r.scenario.estimator),
-                            ShsModel::initial_probabilities(r.scenario.estimator), r.scenario.initial_state,
-                            initial_covariance(r.scenario));
+  hybrid::Imm<ShsModel> imm = bench::make_imm<ShsModel>(r.scenario, modified_imm_options(r.scenario));
   std::vector<std::array<health::MixtureComponent, ShsModel::kModeCount>> mixtures;
   for (std::size_t k = 0; k < r.u.size(); ++k) {
     imm.step(r.u[k], r.y[k]);

@@ -39,6 +39,19 @@ inline PaperFlight record_flight(multicopter::Scenario scenario, const std::stri
   return flight;
 }
 
+/// The covariance the estimators start from: the measurement variances (as the observers do).
+inline multicopter::StateCovariance initial_covariance(const multicopter::Scenario& scenario) {
+  return scenario.measurement_std.variances().asDiagonal();
+}
+
+/// The IMM on `Model` the observers fly for `scenario`, with `options`, at the start of the flight.
+template <class Model>
+hybrid::Imm<Model> make_imm(const multicopter::Scenario& scenario, const hybrid::ImmOptions& options) {
+  return hybrid::Imm<Model>(Model(scenario), options, Model::transition_matrix(scenario.estimator),
+                            Model::initial_probabilities(scenario.estimator), scenario.initial_state,
+                            initial_covariance(scenario));
+}
+
 /// The IMM's mixture of position Gaussians (eq. 13-14): one component per mode.
 template <class Model>
 std::array<health::MixtureComponent, Model::kModeCount> position_mixture(const hybrid::Imm<Model>& imm) {
