@@ -1,7 +1,5 @@
 #include "copterhealth/io/flight_csv.hpp"
 
-#include <cmath>
-
 #include "copterhealth/io/simulation_csv.hpp"
 #include "copterhealth/io/text_file.hpp"
 
@@ -18,25 +16,21 @@ std::vector<std::string> flight_columns() {
 
 void write_flight_header(std::ostream& out) { write_header(out, flight_columns()); }
 
-namespace {
-/// A measurement cell: empty when there was no reading.
-std::string reading(double value) { return std::isnan(value) ? std::string() : format_number(value); }
-}  // namespace
-
 void write_flight_row(std::ostream& out, const StepRecord& step, const EstimateSnapshot& estimate,
                       const evaluation::HealthOfStep& health, bool with_truth) {
-  out << step.k << ',' << format_number(step.t) << ',';
+  CsvLine line(out);
+  line << step.k << ',' << step.t << ',';
   if (with_truth) {
-    out << static_cast<int>(step.mode_true) << ',' << anomaly_label(step.anomaly);
-    for (int i = 0; i < 3; ++i) out << ',' << format_number(step.truth[kPx + i]);
+    line << static_cast<int>(step.mode_true) << ',' << anomaly_label(step.anomaly);
+    for (int i = 0; i < 3; ++i) line << ',' << step.truth[kPx + i];
   } else {
-    out << ",,,,";
+    line << ",,,,";
   }
-  for (int i = 0; i < 3; ++i) out << ',' << reading(step.y[kPx + i]);
-  write_estimate_cells(out, estimate);
-  out << ',' << format_number(health.H) << ',' << format_number(health.H_threshold);
-  for (int i = 0; i < 3; ++i) out << ',' << format_number(step.mission->position[i]);
-  out << '\n';
+  for (int i = 0; i < 3; ++i) (line << ',').value_or_empty(step.y[kPx + i]);
+  write_estimate_cells(line, estimate);
+  line << ',' << health.H << ',' << health.H_threshold;
+  for (int i = 0; i < 3; ++i) line << ',' << step.mission->position[i];
+  line << '\n';
 }
 
 void write_interval_health_csv(const std::string& path, const std::vector<health::IntervalHealth>& windows) {

@@ -271,12 +271,12 @@ EstimateCsvWriter::EstimateCsvWriter(const std::filesystem::path& path, int mode
 
 void EstimateCsvWriter::write_row(long k, const Eigen::VectorXd& mode_probabilities, const Eigen::VectorXd& mean,
                                   const Eigen::MatrixXd& covariance) {
-  std::ostream& out = file_.stream();
-  out << k;
-  for (Eigen::Index j = 0; j < mode_probabilities.size(); ++j) out << ',' << format_number(mode_probabilities[j]);
-  for (Eigen::Index i = 0; i < mean.size(); ++i) out << ',' << format_number(mean[i]);
-  for (Eigen::Index i = 0; i < mean.size(); ++i) out << ',' << format_number(covariance(i, i));
-  out << '\n';
+  CsvLine line(file_.stream());
+  line << k;
+  for (Eigen::Index j = 0; j < mode_probabilities.size(); ++j) line << ',' << mode_probabilities[j];
+  for (Eigen::Index i = 0; i < mean.size(); ++i) line << ',' << mean[i];
+  for (Eigen::Index i = 0; i < mean.size(); ++i) line << ',' << covariance(i, i);
+  line << '\n';
 }
 
 }  // namespace copterhealth::io

@@ -35,28 +35,24 @@ void write_log_flight_header(std::ostream& out) {
   out << '\n';
 }
 
-namespace {
-/// Empty cell for NaN (no reading, no value yet).
-std::string cell(double value) { return std::isnan(value) ? std::string() : format_number(value); }
-}  // namespace
-
 void write_log_flight_row(std::ostream& out, const LogStep& step) {
-  out << step.k << ',' << format_number(step.t);
-  for (int i = 0; i < 12; ++i) out << ',' << format_number(step.mean[i]);
-  for (int i = 0; i < 3; ++i) out << ',' << format_number(step.position_std[i]);
-  for (double mu : step.mu) out << ',' << format_number(mu);
-  out << ',' << step.mode_id << ',' << format_number(step.H) << ',' << format_number(step.H_threshold);
-  for (int i = 0; i < 3; ++i) out << ',' << format_number(step.reference[i]);
-  out << ',' << step.reference_source;
-  for (double y : step.y) out << ',' << cell(y);
+  CsvLine line(out);
+  line << step.k << ',' << step.t;
+  for (int i = 0; i < 12; ++i) line << ',' << step.mean[i];
+  for (int i = 0; i < 3; ++i) line << ',' << step.position_std[i];
+  for (double mu : step.mu) line << ',' << mu;
+  line << ',' << step.mode_id << ',' << step.H << ',' << step.H_threshold;
+  for (int i = 0; i < 3; ++i) line << ',' << step.reference[i];
+  line << ',' << step.reference_source;
+  for (double y : step.y) (line << ',').value_or_empty(y);
   for (double r : {step.tr_gps_pos, step.tr_gps_vel, step.tr_gps_hgt, step.tr_baro, step.tr_mag, step.tr_mag_strength,
                    step.tr_gps_accuracy})
-    out << ',' << cell(r);
-  for (int i = 0; i < 3; ++i) out << ',' << cell(step.autopilot_position[i]);
+    (line << ',').value_or_empty(r);
+  for (int i = 0; i < 3; ++i) (line << ',').value_or_empty(step.autopilot_position[i]);
   const auto& a = step.autopilot;
   for (double v : {a.pos_test_ratio, a.vel_test_ratio, a.hgt_test_ratio, a.mag_test_ratio, a.gps_check_fail_flags})
-    out << ',' << cell(v);
-  out << '\n';
+    (line << ',').value_or_empty(v);
+  line << '\n';
 }
 
 namespace {

@@ -25,16 +25,16 @@ std::vector<std::string> estimate_columns() {
   return columns;
 }
 
-void write_estimate_cells(std::ostream& out, const EstimateSnapshot& estimate) {
-  for (int i = 0; i < kStateDim; ++i) out << ',' << format_number(estimate.mean[i]);
+void write_estimate_cells(CsvLine& line, const EstimateSnapshot& estimate) {
+  for (int i = 0; i < kStateDim; ++i) line << ',' << estimate.mean[i];
   for (int r = 0; r < 3; ++r)
-    for (int c = r; c < 3; ++c) out << ',' << format_number(estimate.covariance(kPositionBlock + r, kPositionBlock + c));
+    for (int c = r; c < 3; ++c) line << ',' << estimate.covariance(kPositionBlock + r, kPositionBlock + c);
   for (int j = 0; j < kHealthStatusCount; ++j) {
-    out << ',';
-    if (estimate.has_status_probabilities) out << format_number(estimate.status_probabilities[j]);
+    line << ',';
+    if (estimate.has_status_probabilities) line << estimate.status_probabilities[j];
   }
-  out << ',';
-  if (estimate.has_status_probabilities) out << estimate.recognised_status;
+  line << ',';
+  if (estimate.has_status_probabilities) line << estimate.recognised_status;
 }
 
 void write_header(std::ostream& out, const std::vector<std::string>& columns) {
@@ -50,15 +50,15 @@ void write_simulation_header(std::ostream& out, bool with_estimate) {
 }
 
 void write_simulation_row(std::ostream& out, const StepRecord& step, const EstimateSnapshot* estimate) {
-  out << step.k << ',' << format_number(step.t) << ',' << static_cast<int>(step.mode_true) << ','
-      << anomaly_label(step.anomaly);
-  for (int i = 0; i < kStateDim; ++i) out << ',' << format_number(step.truth[i]);
-  for (int i = 0; i < kInputDim; ++i) out << ',' << format_number(step.u[i]);
-  for (int i = 0; i < kStateDim; ++i) out << ',' << format_number(step.y[i]);
-  for (int i = 0; i < 3; ++i) out << ',' << format_number(step.mission->position[i]);
-  out << ',' << format_number(step.mission->psi);
-  if (estimate != nullptr) write_estimate_cells(out, *estimate);
-  out << '\n';
+  CsvLine line(out);
+  line << step.k << ',' << step.t << ',' << static_cast<int>(step.mode_true) << ',' << anomaly_label(step.anomaly);
+  for (int i = 0; i < kStateDim; ++i) line << ',' << step.truth[i];
+  for (int i = 0; i < kInputDim; ++i) line << ',' << step.u[i];
+  for (int i = 0; i < kStateDim; ++i) line << ',' << step.y[i];
+  for (int i = 0; i < 3; ++i) line << ',' << step.mission->position[i];
+  line << ',' << step.mission->psi;
+  if (estimate != nullptr) write_estimate_cells(line, *estimate);
+  line << '\n';
 }
 
 }  // namespace copterhealth::io

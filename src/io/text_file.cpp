@@ -68,6 +68,22 @@ CreatedDirectoryGuard::~CreatedDirectoryGuard() {
   std::filesystem::remove_all(created_, ignored);
 }
 
+CsvLine& CsvLine::operator<<(std::string_view text) {
+  make_room(text.size());
+  if (text.size() > kCapacity) {
+    out_.write(text.data(), static_cast<std::streamsize>(text.size()));
+    return *this;
+  }
+  text.copy(buffer_.data() + size_, text.size());
+  size_ += text.size();
+  return *this;
+}
+
+void CsvLine::flush() {
+  out_.write(buffer_.data(), static_cast<std::streamsize>(size_));
+  size_ = 0;
+}
+
 std::string format_number(double value) {
   char buffer[32];
   const auto result = std::to_chars(buffer, buffer + sizeof buffer, value);

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "copterhealth/io/text_file.hpp"
 #include "copterhealth/multicopter/simulator.hpp"
 
 namespace copterhealth::io {
@@ -19,7 +20,7 @@ std::vector<std::string> simulation_columns();
 /// mu_1..mu_4 and mode_id (0: none recognised). mu_* and mode_id are empty cells for an
 /// observer without health statuses.
 std::vector<std::string> estimate_columns();
-void write_estimate_cells(std::ostream& out, const multicopter::EstimateSnapshot& estimate);
+void write_estimate_cells(CsvLine& line, const multicopter::EstimateSnapshot& estimate);
 
 /// Header and rows of simulate's CSV; with `with_estimate` the estimate columns follow.
 void write_simulation_header(std::ostream& out, bool with_estimate);

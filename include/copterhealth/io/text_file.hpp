@@ -1,9 +1,16 @@
 // Whole-file reading with clear errors, and output that never looks complete when it is not.
 #pragma once
 
+#include <array>
+#include <charconv>
+#include <cmath>
+#include <concepts>
+#include <cstddef>
 #include <filesystem>
 #include <fstream>
+#include <ostream>
 #include <string>
+#include <string_view>
 
 namespace copterhealth::io {
 
@@ -49,5 +56,54 @@ class CreatedDirectoryGuard {
 /// Shortest text that reads back as exactly `value` ("nan" never appears: callers print
 /// missing values as empty cells).
 std::string format_number(double value);
+
+/// One line of a CSV file, assembled in a fixed buffer and handed to the stream in one write
+/// when it ends (or when the buffer fills): doubles as format_number writes them, integers and
+/// text as `std::ostream <<` does. Byte for byte what `out << format_number(x)` cell by cell
+/// gives, without a std::string and a stream sentry per cell: the flight CSVs write some 40
+/// numbers per step, and this halves what writing them costs (docs/performance.md).
+class CsvLine {
+ public:
+  explicit CsvLine(std::ostream& out) : out_(out) {}
+  ~CsvLine() { flush(); }
+  CsvLine(const CsvLine&) = delete;
+  CsvLine& operator=(const CsvLine&) = delete;
+
+  CsvLine& operator<<(char c) {
+    make_room(1);
+    buffer_[size_++] = c;
+    return *this;
+  }
+  CsvLine& operator<<(std::string_view text);
+  CsvLine& operator<<(double value) { return append_chars(value); }
+  template <std::integral T>
+    requires(!std::same_as<T, char> && !std::same_as<T, bool>)
+  CsvLine& operator<<(T value) {
+    return append_chars(value);
+  }
+  /// The value, or nothing (an empty cell) for NaN: no reading, no value yet.
+  CsvLine& value_or_empty(double value) { return std::isnan(value) ? *this : *this << value; }
+  /// Hands what is buffered to the stream (the destructor does it too).
+  void flush();
+
+ private:
+  static constexpr std::size_t kCapacity = 4096;
+  static constexpr std::size_t kLongestNumber = 32;  // -d.dddddddddddddddde-308: 24 characters
+
+  void make_room(std::size_t size) {
+    if (kCapacity - size_ < size) flush();
+  }
+  template <class T>
+  CsvLine& append_chars(T value) {
+    make_room(kLongestNumber);
+    size_ = static_cast<std::size_t>(std::to_chars(buffer_.data() + size_, buffer_.data() + kCapacity, value).ptr -
+                                     buffer_.data());
+    return *this;
+  }
+
+  std::ostream& out_;
+  std::array<char, kCapacity> buffer_;
+  std::size_t size_ = 0;
+};
 
 }  // namespace copterhealth::io
