@@ -388,7 +388,14 @@ std::optional<Estimate> ruben_series(const ReducedBall& ball, double absolute_to
     v_weight[i] = q[i] * c[i];
     y_weight += q[i] + c[i];
   }
-  std::array<double, n> u{}, v{};
+  // U_i and V_i of the last two dimensions as one packet (two doubles, so SSE2 updates both in
+  // one operation), the first of three as scalars.
+  using Pair = Eigen::Array2d;
+  constexpr int p0 = n - 2;
+  const Pair q_pair(q[p0], q[p0 + 1]), u_weight_pair(u_weight[p0], u_weight[p0 + 1]),
+      v_weight_pair(v_weight[p0], v_weight[p0 + 1]);
+  Pair u_pair = Pair::Zero(), v_pair = Pair::Zero();
+  double u_first = 0.0, v_first = 0.0;  // n == 3 only
 
   // Chi-square side: t_j = exp(-y/2) (y/2)^(n/2+j) / Gamma(n/2+j+1), so that
   // F_{n+2k}(y) = sum_{j>=k} t_j and, with S_k = a_0 + .. + a_k,
@@ -402,24 +409,48 @@ std::optional<Estimate> ruben_series(const ReducedBall& ball, double absolute_to
   double weighted = 0.0;                                  // sum_{j<=k} t_j S_j
 
   double order = 1.0;  // k + 1, kept as a double (no int-to-double conversion per term)
-  for (int k = 0; k < kRubenMaxTerms; ++k, order += 1.0) {
+  // Term k in two halves: S_k, the chi-square sums and t_{k+1}, returning the term's reciprocal;
+  // then a_{k+1}. The truncation test sits between the halves of every 8th term, so that the
+  // seven terms before it run without a branch (the test costs more than a term).
+  auto chi_square_half = [&] {
     const double sum = weight_sum + a;
     weight_compensation += (weight_sum >= a) ? (weight_sum - sum) + a : (a - sum) + weight_sum;
     weight_sum = sum;
-    const double partial = weight_sum + weight_compensation;
-    weighted += t * partial;
+    weighted += t * (weight_sum + weight_compensation);
     upper += t;
     // One division per term gives both 1/(k+1) and 1/(n/2+k+1): the divider, not the
     // arithmetic, would otherwise set the speed of this loop.
     const double reciprocal = 1.0 / (order * (half_n + order));
     t *= half_y * order * reciprocal;  // t_{k+1}
+    return reciprocal;
+  };
+  auto weight_half = [&](double reciprocal) {
+    // Summed as a tree and with h Y formed apart, the chain a_k -> a_{k+1} is one multiply-add.
+    const Pair products = u_weight_pair * u_pair + v_weight_pair * v_pair;
+    const double pair_sum = products[0] + products[1];
+    const double x_weight = n == 3 ? (u_weight[0] * u_first + v_weight[0] * v_first) + pair_sum : pair_sum;
+    const double half_reciprocal = 0.5 * (half_n + order) * reciprocal;  // 1 / (2(k+1))
+    const double next = half_reciprocal * x_weight + (half_reciprocal * y_weight) * a;  // a_{k+1}
+    u_pair = q_pair * u_pair + a;
+    v_pair = q_pair * v_pair + u_pair;
+    if constexpr (n == 3) {
+      u_first = q[0] * u_first + a;
+      v_first = q[0] * v_first + u_first;
+    }
+    a = next;
+    order += 1.0;
+  };
+  static_assert(kRubenMaxTerms % 8 == 0);
+  for (int k = 7; k < kRubenMaxTerms; k += 8) {
+    for (int j = 0; j < 7; ++j) weight_half(chi_square_half());
+    const double reciprocal = chi_square_half();
 
-    // Truncation after K = k+1 terms, tested every 8th term (the test costs more than a
-    // term). F_{n+2K}(y) = 1 - upper while that is accurate; beyond,
+    // Truncation after K = k+1 terms. F_{n+2K}(y) = 1 - upper while that is accurate; beyond,
     // sum_{j>=K} t_j <= t_K / (1 - rho) with rho = (y/2) / (n/2 + K + 1) < 1.
+    const double partial = weight_sum + weight_compensation;  // S_k
     const double rho_denominator = half_n + order + 1.0;
     const bool complement_accurate = upper <= 0.5;
-    if (k % 8 == 7 && (complement_accurate || half_y < rho_denominator)) {
+    if (complement_accurate || half_y < rho_denominator) {
       const double tail_weight = std::max(0.0, 1.0 - partial);
       const double chi_square_bound = complement_accurate ? 1.0 - upper : t;  // times 1/(1 - rho)
       const double one_minus_rho = complement_accurate ? 1.0 : (rho_denominator - half_y) / rho_denominator;
@@ -444,18 +475,7 @@ std::optional<Estimate> ruben_series(const ReducedBall& ball, double absolute_to
         return Estimate{weighted + partial * chi_square_tail, tail_weight * chi_square_tail};
       }
     }
-
-    // Summed as a tree and with h Y formed apart, the chain a_k -> a_{k+1} is one multiply-add.
-    std::array<double, n> products;
-    for (int i = 0; i < n; ++i) products[i] = u_weight[i] * u[i] + v_weight[i] * v[i];
-    const double x_weight = n == 3 ? products[0] + (products[1] + products[n - 1]) : products[0] + products[1];
-    const double half_reciprocal = 0.5 * (half_n + order) * reciprocal;  // 1 / (2(k+1))
-    const double next = half_reciprocal * x_weight + (half_reciprocal * y_weight) * a;  // a_{k+1}
-    for (int i = 0; i < n; ++i) {
-      u[i] = q[i] * u[i] + a;
-      v[i] = q[i] * v[i] + u[i];
-    }
-    a = next;
+    weight_half(reciprocal);
   }
   return std::nullopt;
 }
