@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
+#include <cmath>
+
 #include "copterhealth/core/random.hpp"
 #include "support/finite_difference.hpp"
 
@@ -59,6 +62,32 @@ TEST(Dynamics, JacobianMatchesFiniteDifferencesAtRandomStates) {
         [&](const State& s) { return dynamics(vehicle, s, u); }, x);
     ASSERT_TRUE(testing::jacobians_agree(dynamics_jacobian(vehicle, x, u), numeric)) << "trial " << trial;
   }
+}
+
+TEST(Dynamics, JacobianPatternIsWhereTheEulerStepJacobianCanBeNonzero) {
+  const VehicleParameters vehicle;
+  const double T = 0.01;
+  Random rng(7);
+  std::array<std::array<bool, kStateDim>, kStateDim> seen_nonzero{};
+  for (int trial = 0; trial < 200; ++trial) {
+    const State x = random_state(rng);
+    const Input u = random_input(rng);
+    const StateJacobian A = euler_step_jacobian(vehicle, T, x, u);
+    // An independent look at the same structure: finite differences of the step itself.
+    const auto numeric = testing::numerical_jacobian([&](const State& s) { return euler_step(vehicle, T, s, u); }, x);
+    for (int r = 0; r < kStateDim; ++r)
+      for (int c = 0; c < kStateDim; ++c) {
+        if (kEulerStepJacobianPattern[r][c]) {
+          seen_nonzero[r][c] = seen_nonzero[r][c] || A(r, c) != 0.0;
+          continue;
+        }
+        ASSERT_EQ(A(r, c), 0.0) << "trial " << trial << ", entry " << r << " " << c;
+        ASSERT_LT(std::abs(numeric(r, c)), 1e-9) << "trial " << trial << ", entry " << r << " " << c;
+      }
+  }
+  for (int r = 0; r < kStateDim; ++r)
+    for (int c = 0; c < kStateDim; ++c)
+      EXPECT_EQ(seen_nonzero[r][c], kEulerStepJacobianPattern[r][c]) << "entry " << r << " " << c;
 }
 
 TEST(Dynamics, EulerStepJacobianMatchesFiniteDifferences) {

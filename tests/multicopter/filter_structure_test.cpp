@@ -84,6 +84,7 @@ State hover_state(Random& random) {
 }
 
 TEST(FilterStructure, SparsePredictIsTheDenseProductBitForBit) {
+  static_assert(hybrid::HasJacobianPattern<ShsModel>);
   const Scenario scenario = io::load_scenario("paper");
   const ShsModel model(scenario);
   Random random(11);
@@ -95,6 +96,11 @@ TEST(FilterStructure, SparsePredictIsTheDenseProductBitForBit) {
     const StateJacobian A = model.transition_jacobian(0, x, u);
     const StateCovariance dense =
         hybrid::detail::product(hybrid::detail::product(A, P), A.transpose()) + model.process_noise(0);
+    // The run-time search of A's zeros, and the EKF's prediction, which takes the model's
+    // Jacobian pattern (hybrid::HasJacobianPattern) instead.
+    StateCovariance searched = P;
+    ASSERT_TRUE(hybrid::detail::sparse_propagate(A, searched));
+    searched += model.process_noise(0);
     hybrid::ekf_predict(model, 0, u, x, P);
     // The lower triangle is the dense product's, the upper one its mirror (the dense product is
     // symmetric only to rounding).
@@ -102,6 +108,8 @@ TEST(FilterStructure, SparsePredictIsTheDenseProductBitForBit) {
       for (int b = 0; b <= a; ++b) {
         ASSERT_EQ(P(a, b), dense(a, b)) << trial << " " << a << " " << b;
         ASSERT_EQ(P(b, a), P(a, b)) << trial << " " << a << " " << b;
+        ASSERT_EQ(searched(a, b), dense(a, b)) << trial << " " << a << " " << b;
+        ASSERT_EQ(searched(b, a), searched(a, b)) << trial << " " << a << " " << b;
       }
   }
   // A dense matrix is refused (the caller then takes the dense product).

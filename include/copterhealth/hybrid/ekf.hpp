@@ -112,29 +112,54 @@ void mask_innovation(const Observation<N, M>& observation, const Vector<M>& resi
   }
 }
 
-/// P = A P A^T skipping the entries of A that are exactly zero, when at most kSparseShare of
-/// them are not (the multicopter's Jacobian has 45 of 144): returns false, P untouched, for a
-/// denser A. P must be symmetric (every covariance the filters make is, exactly): row c of P is
-/// read as its column c, so every operation runs down contiguous columns. Only the lower
-/// triangle of the result is computed, and mirrored (P leaves exactly symmetric). Each of its
-/// coefficients sums the same nonzero products in the same (ascending) order as the dense
-/// coefficient-based product, which only adds exact zeros besides, so the lower triangle is the
-/// dense one bit for bit (for finite A and P; the compiler may contract either differently).
-inline constexpr double kSparseShare = 0.5;
-
-template <class JacobianType, int N>
-bool sparse_propagate(const JacobianType& A, Covariance<N>& P) {
-  // columns[r][0 .. count[r]) : the nonzeros of row r, gathered without a branch per entry.
-  std::array<std::array<int, N>, N> columns;
+/// The entries of an N x N matrix that may be nonzero, row by row: columns[r][0 .. count[r]),
+/// ascending.
+template <int N>
+struct RowNonzeros {
+  std::array<std::array<int, N>, N> columns{};
   std::array<int, N> count{};
+  int total() const {
+    int sum = 0;
+    for (int c : count) sum += c;
+    return sum;
+  }
+};
+
+/// The nonzeros of A, found without a branch per entry.
+template <int N, class JacobianType>
+RowNonzeros<N> row_nonzeros(const JacobianType& A) {
+  RowNonzeros<N> nonzeros;
   for (int r = 0; r < N; ++r)
     for (int c = 0; c < N; ++c) {
-      columns[r][count[r]] = c;
-      count[r] += A(r, c) != 0.0;
+      nonzeros.columns[r][nonzeros.count[r]] = c;
+      nonzeros.count[r] += A(r, c) != 0.0;
     }
-  int nonzeros = 0;
-  for (int r = 0; r < N; ++r) nonzeros += count[r];
-  if (nonzeros > kSparseShare * N * N) return false;
+  return nonzeros;
+}
+
+/// The true entries of a JacobianPattern (model.hpp), at compile time.
+template <int N>
+constexpr RowNonzeros<N> pattern_nonzeros(const JacobianPattern<N>& pattern) {
+  RowNonzeros<N> nonzeros;
+  for (int r = 0; r < N; ++r)
+    for (int c = 0; c < N; ++c)
+      if (pattern[r][c]) nonzeros.columns[r][nonzeros.count[r]++] = c;
+  return nonzeros;
+}
+
+/// P = A P A^T summing only the products of the entries of A listed in `nonzeros` (every other
+/// entry must be exactly zero). P must be symmetric (every covariance the filters make is,
+/// exactly): row c of P is read as its column c, so every operation runs down contiguous
+/// columns. Only the lower triangle of the result is computed, and mirrored (P leaves exactly
+/// symmetric). Each of its coefficients sums the listed products in the same (ascending) order
+/// as the dense coefficient-based product, which only adds exact zeros besides, so the lower
+/// triangle is the dense one bit for bit (for finite A and P; the compiler may contract either
+/// differently). A listed entry that happens to be zero adds an exact zero, as the dense
+/// product does.
+template <class JacobianType, int N>
+void sparse_product(const JacobianType& A, const RowNonzeros<N>& nonzeros, Covariance<N>& P) {
+  const auto& columns = nonzeros.columns;
+  const auto& count = nonzeros.count;
   // B^T = P A^T, column by column: B^T(:, r) = sum_c A(r, c) P(:, c) (P symmetric: = (A P)^T).
   Matrix<N, N> B_transposed;
   for (int r = 0; r < N; ++r) {
@@ -159,6 +184,20 @@ bool sparse_propagate(const JacobianType& A, Covariance<N>& P) {
     lower_column(P, s) = sum;
   });
   mirror_lower(P);
+}
+
+/// P = A P A^T skipping the entries of A that are exactly zero, found at run time, when at most
+/// kSparseShare of them are not (the multicopter's Jacobian has 40 of 144): returns false, P
+/// untouched, for a denser A. A model that declares where its Jacobians may be nonzero
+/// (HasJacobianPattern) is spared the search (propagate_covariance): it took ~2 200 of the
+/// ~3 600 instructions of the multicopter's prediction.
+inline constexpr double kSparseShare = 0.5;
+
+template <class JacobianType, int N>
+bool sparse_propagate(const JacobianType& A, Covariance<N>& P) {
+  const RowNonzeros<N> nonzeros = row_nonzeros<N>(A);
+  if (nonzeros.total() > kSparseShare * N * N) return false;
+  sparse_product(A, nonzeros, P);
   return true;
 }
 
@@ -274,10 +313,14 @@ UpdateReport sequential_update(const Observation<N, M>& observation, Observation
   return report;
 }
 
-/// P = A P A^T + Q (P symmetric).
-template <class JacobianType, int N>
+/// P = A P A^T + Q (P symmetric) for a Jacobian A of Model.
+template <class Model, class JacobianType, int N>
 void propagate_covariance(const JacobianType& A, const Covariance<N>& Q, Covariance<N>& P) {
-  if constexpr (N != Eigen::Dynamic) {
+  if constexpr (HasJacobianPattern<Model>) {
+    static constexpr RowNonzeros<N> kNonzeros = pattern_nonzeros<N>(Model::kJacobianPattern);
+    sparse_product(A, kNonzeros, P);
+    P += Q;
+  } else if constexpr (N != Eigen::Dynamic) {
     if (!sparse_propagate(A, P)) P = product(product(A, P), A.transpose());
     P += Q;
   } else {
@@ -297,10 +340,10 @@ void ekf_predict(const Model& model, int mode, const typename Model::Input& u,
   if constexpr (HasTransitionWithJacobian<Model>) {
     Jacobian<N, N> A(model.state_dim(), model.state_dim());
     x = model.transition_with_jacobian(mode, x, u, A);
-    detail::propagate_covariance(A, model.process_noise(mode), P);
+    detail::propagate_covariance<Model>(A, model.process_noise(mode), P);
   } else {
     // The Jacobian is taken at x0, before x is overwritten.
-    detail::propagate_covariance(model.transition_jacobian(mode, x, u), model.process_noise(mode), P);
+    detail::propagate_covariance<Model>(model.transition_jacobian(mode, x, u), model.process_noise(mode), P);
     x = model.transition(mode, x, u);
   }
 }

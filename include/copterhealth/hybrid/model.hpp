@@ -109,4 +109,19 @@ concept HasTransitionWithJacobian =
       { model.transition_with_jacobian(mode, x, u, A) } -> std::convertible_to<typename Model::State>;
     };
 
+/// Entry (r, c) true where the Jacobian A_j = df_j/dx may be nonzero.
+template <int N>
+using JacobianPattern = std::array<std::array<bool, N>, N>;
+
+/// Optional: a model whose Jacobians have a known structure declares it,
+///   static constexpr JacobianPattern<kStateDim> kJacobianPattern
+/// true wherever A_j may be nonzero, in any mode, at any state and input (every other entry of
+/// every A_j is exactly zero); the covariance prediction then sums only those products, with
+/// indices fixed at compile time (ekf.hpp, detail::pattern_propagate).
+template <class Model>
+concept HasJacobianPattern =
+    HybridModel<Model> && Model::kStateDim != Eigen::Dynamic && requires {
+      { Model::kJacobianPattern } -> std::convertible_to<JacobianPattern<Model::kStateDim>>;
+    };
+
 }  // namespace copterhealth::hybrid

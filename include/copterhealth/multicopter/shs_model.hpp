@@ -26,6 +26,8 @@ class BasicShsModel {
   static constexpr int kStateDim = multicopter::kStateDim;
   static constexpr int kMeasurementDim = multicopter::kStateDim;  // C = I12
   static constexpr int kModeCount = StuckBranch ? 7 : kHealthStatusCount;
+  /// Where A_j = df/dx may be nonzero (hybrid::HasJacobianPattern): the same in every mode.
+  static constexpr hybrid::JacobianPattern<kStateDim> kJacobianPattern = kEulerStepJacobianPattern;
   using State = multicopter::State;
   using Input = multicopter::Input;
   using Measurement = multicopter::Measurement;
@@ -83,6 +85,7 @@ using StuckAwareShsModel = BasicShsModel<true>;
 static_assert(hybrid::HybridModel<ShsModel>);
 static_assert(hybrid::HybridModel<StuckAwareShsModel>);
 static_assert(hybrid::HasTransitionWithJacobian<ShsModel>);
+static_assert(hybrid::HasJacobianPattern<ShsModel>);
 
 /// The 0-based mode of the paper's model for a health status.
 constexpr int mode_of(HealthStatus status) { return static_cast<int>(status) - 1; }
