@@ -125,25 +125,16 @@ struct RowNonzeros {
   }
 };
 
-/// The nonzeros of A, found without a branch per entry.
-template <int N, class JacobianType>
-RowNonzeros<N> row_nonzeros(const JacobianType& A) {
+/// The entries (r, c) for which nonzero(r, c) holds, gathered without a branch per entry: of a
+/// Jacobian at run time (its entries != 0), or of a JacobianPattern (model.hpp) at compile time.
+template <int N, class Nonzero>
+constexpr RowNonzeros<N> row_nonzeros(Nonzero nonzero) {
   RowNonzeros<N> nonzeros;
   for (int r = 0; r < N; ++r)
     for (int c = 0; c < N; ++c) {
       nonzeros.columns[r][nonzeros.count[r]] = c;
-      nonzeros.count[r] += A(r, c) != 0.0;
+      nonzeros.count[r] += nonzero(r, c);
     }
-  return nonzeros;
-}
-
-/// The true entries of a JacobianPattern (model.hpp), at compile time.
-template <int N>
-constexpr RowNonzeros<N> pattern_nonzeros(const JacobianPattern<N>& pattern) {
-  RowNonzeros<N> nonzeros;
-  for (int r = 0; r < N; ++r)
-    for (int c = 0; c < N; ++c)
-      if (pattern[r][c]) nonzeros.columns[r][nonzeros.count[r]++] = c;
   return nonzeros;
 }
 
@@ -195,7 +186,7 @@ inline constexpr double kSparseShare = 0.5;
 
 template <class JacobianType, int N>
 bool sparse_propagate(const JacobianType& A, Covariance<N>& P) {
-  const RowNonzeros<N> nonzeros = row_nonzeros<N>(A);
+  const RowNonzeros<N> nonzeros = row_nonzeros<N>([&](int r, int c) { return A(r, c) != 0.0; });
   if (nonzeros.total() > kSparseShare * N * N) return false;
   sparse_product(A, nonzeros, P);
   return true;
@@ -317,7 +308,8 @@ UpdateReport sequential_update(const Observation<N, M>& observation, Observation
 template <class Model, class JacobianType, int N>
 void propagate_covariance(const JacobianType& A, const Covariance<N>& Q, Covariance<N>& P) {
   if constexpr (HasJacobianPattern<Model>) {
-    static constexpr RowNonzeros<N> kNonzeros = pattern_nonzeros<N>(Model::kJacobianPattern);
+    static constexpr RowNonzeros<N> kNonzeros =
+        row_nonzeros<N>([](int r, int c) { return Model::kJacobianPattern[r][c]; });
     sparse_product(A, kNonzeros, P);
     P += Q;
   } else if constexpr (N != Eigen::Dynamic) {

@@ -117,7 +117,7 @@ using JacobianPattern = std::array<std::array<bool, N>, N>;
 ///   static constexpr JacobianPattern<kStateDim> kJacobianPattern
 /// true wherever A_j may be nonzero, in any mode, at any state and input (every other entry of
 /// every A_j is exactly zero); the covariance prediction then sums only those products, with
-/// indices fixed at compile time (ekf.hpp, detail::pattern_propagate).
+/// the nonzeros listed at compile time (ekf.hpp, detail::propagate_covariance).
 template <class Model>
 concept HasJacobianPattern =
     HybridModel<Model> && Model::kStateDim != Eigen::Dynamic && requires {
