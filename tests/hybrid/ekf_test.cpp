@@ -8,6 +8,7 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <random>
 #include <vector>
 
 #include <Eigen/LU>
@@ -350,6 +351,76 @@ TEST(Ekf, PosteriorCheckAcceptsSemiDefiniteAndRefusesWhatNoCovarianceCanBe) {
   // The same on a dynamic-size matrix (the JSON model's filters).
   EXPECT_FALSE(posterior_valid(Eigen::VectorXd(x), Eigen::MatrixXd(negative)));
   EXPECT_TRUE(posterior_valid(Eigen::VectorXd(x), Eigen::MatrixXd(P)));
+}
+
+// The rule of posterior_valid entry by entry, written plainly: the reference for its vector
+// form at fixed size.
+template <int N>
+bool posterior_rule(const Vector<N>& x, const Covariance<N>& P) {
+  const double tolerance = detail::kPosteriorTolerance;
+  double largest = 0.0;
+  for (int i = 0; i < N; ++i) {
+    if (!std::isfinite(x[i]) || !std::isfinite(P(i, i))) return false;
+    largest = std::max(largest, P(i, i));
+  }
+  for (int i = 0; i < N; ++i)
+    if (P(i, i) < -tolerance * largest) return false;
+  for (int c = 0; c < N; ++c)
+    for (int r = c; r < N; ++r)
+      if (!(P(r, c) * P(r, c) <= std::abs(P(r, r)) * (std::abs(P(c, c)) * (1.0 + tolerance)))) return false;
+  return true;
+}
+
+TEST(Ekf, PosteriorCheckAtFixedSizeAgreesWithTheRuleEntryByEntry) {
+  // The 12-state check runs on vector packets; every entry of the lower triangle is spoiled in
+  // turn (a correlation beyond 1, a NaN, an infinity; mirrored, as every posterior is
+  // symmetric), and every entry of x and of the diagonal.
+  constexpr int N = 12;
+  std::mt19937_64 generator(7);
+  std::normal_distribution<double> normal;
+  Covariance<N> root;
+  for (int r = 0; r < N; ++r)
+    for (int c = 0; c < N; ++c) root(r, c) = normal(generator);
+  const Covariance<N> P = root * root.transpose() + 0.1 * Covariance<N>::Identity();
+  Vector<N> x;
+  for (int i = 0; i < N; ++i) x[i] = normal(generator);
+  ASSERT_TRUE(posterior_rule<N>(x, P));
+  EXPECT_TRUE(detail::posterior_valid(x, P));
+  int cases = 0;
+  for (int c = 0; c < N; ++c)
+    for (int r = c; r < N; ++r) {
+      const double limit = std::sqrt(P(r, r) * P(c, c));
+      for (const double value : {1.001 * limit, -1.001 * limit, 0.999 * limit, kNaN,
+                                 std::numeric_limits<double>::infinity()}) {
+        Covariance<N> spoiled = P;
+        spoiled(r, c) = spoiled(c, r) = value;
+        EXPECT_EQ(detail::posterior_valid(x, spoiled), posterior_rule<N>(x, spoiled)) << r << "," << c << ": " << value;
+        ++cases;
+      }
+    }
+  for (int i = 0; i < N; ++i) {
+    for (const double value : {kNaN, std::numeric_limits<double>::infinity()}) {
+      Vector<N> bad_x = x;
+      bad_x[i] = value;
+      EXPECT_EQ(detail::posterior_valid(bad_x, P), posterior_rule<N>(bad_x, P)) << "x " << i << ": " << value;
+      ++cases;
+    }
+    for (const double value : {kNaN, std::numeric_limits<double>::infinity(), -1e-6 * P.diagonal().maxCoeff()}) {
+      Covariance<N> bad_P = P;
+      bad_P(i, i) = value;
+      EXPECT_EQ(detail::posterior_valid(x, bad_P), posterior_rule<N>(x, bad_P)) << "P " << i << i << ": " << value;
+      ++cases;
+    }
+  }
+  // And on random symmetric matrices near the boundary: correlations spread about +-1.
+  for (int trial = 0; trial < 2000; ++trial) {
+    Covariance<N> near = P;
+    const int r = static_cast<int>(generator() % N), c = static_cast<int>(generator() % N);
+    if (r != c) near(r, c) = near(c, r) = (1.0 + 0.01 * normal(generator)) * std::sqrt(P(r, r) * P(c, c));
+    EXPECT_EQ(detail::posterior_valid(x, near), posterior_rule<N>(x, near)) << trial;
+    ++cases;
+  }
+  EXPECT_EQ(cases, 78 * 5 + 12 * 5 + 2000);
 }
 
 }  // namespace

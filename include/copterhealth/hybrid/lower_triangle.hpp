@@ -30,6 +30,15 @@ void for_each_column(Eigen::Index n, F&& f) {
   }
 }
 
+/// Doubles in the vector packet Eigen uses for an N-vector (1 for Eigen::Dynamic).
+template <int N>
+constexpr int packet_size() {
+  if constexpr (N == Eigen::Dynamic)
+    return 1;
+  else
+    return Eigen::internal::unpacket_traits<typename Eigen::internal::find_best_packet<double, N>::type>::size;
+}
+
 /// The rows that column c's update covers: c .. N-1 rounded out to whole packets of the size
 /// Eigen vectorises an N-vector with (2 doubles with SSE2, 4 with AVX), that is rows
 /// (c / packet) * packet .. N-1. The few entries above the diagonal this adds are overwritten
@@ -41,9 +50,7 @@ constexpr int first_row(int c) {
   if constexpr (N == Eigen::Dynamic) {
     return c;
   } else {
-    constexpr int kPacket =
-        Eigen::internal::unpacket_traits<typename Eigen::internal::find_best_packet<double, N>::type>::size;
-    return c / kPacket * kPacket;
+    return c / packet_size<N>() * packet_size<N>();
   }
 }
 
