@@ -2,7 +2,12 @@
 
 #include <gtest/gtest.h>
 
+#include <bit>
+#include <cmath>
+#include <cstdint>
+#include <limits>
 #include <numbers>
+#include <vector>
 
 #include "copterhealth/core/angle.hpp"
 #include "copterhealth/io/scenario_file.hpp"
@@ -85,6 +90,25 @@ TEST(Angle, WrapsIntoHalfATurnEitherSideInAnyUnit) {
   EXPECT_DOUBLE_EQ(wrap_angle(-180.0, 360.0), 180.0);
   EXPECT_DOUBLE_EQ(wrap_angle(725.0, 360.0), 5.0);
   EXPECT_DOUBLE_EQ(wrap_angle(-0.25, 360.0), -0.25);
+}
+
+TEST(Angle, WrapIsTheRemainderMovedIntoTheHalfOpenRange) {
+  // The definition, against which the in-range shortcut is checked bit for bit: angles in
+  // range, at and next to both ends, and beyond, in radians and degrees.
+  for (const double full_turn : {2.0 * std::numbers::pi, 360.0}) {
+    const double half = 0.5 * full_turn;
+    std::vector<double> angles = {0.0, -0.0, half, -half, 1.5 * full_turn, -2.5 * full_turn, 1e-300, -1e-300,
+                                  std::nextafter(half, 0.0), std::nextafter(half, 2.0 * half),
+                                  std::nextafter(-half, 0.0), std::nextafter(-half, -2.0 * half)};
+    for (int i = -2000; i <= 2000; ++i) angles.push_back(i * 0.00137 * full_turn);
+    for (const double angle : angles) {
+      double expected = std::remainder(angle, full_turn);
+      if (expected <= -half) expected += full_turn;
+      EXPECT_EQ(std::bit_cast<std::uint64_t>(wrap_angle(angle, full_turn)), std::bit_cast<std::uint64_t>(expected))
+          << angle << " in a turn of " << full_turn;
+    }
+    EXPECT_TRUE(std::isnan(wrap_angle(std::numeric_limits<double>::quiet_NaN(), full_turn)));
+  }
 }
 
 }  // namespace
