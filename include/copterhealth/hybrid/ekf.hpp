@@ -531,8 +531,10 @@ bool posterior_valid(const State& x, const StateCovariance& P) {
       const Packet value = packet::ploadu<Packet>(v);
       return packet::pcmp_lt_or_nan(packet::psub(value, value), zero);
     };
-    for (int r = 0; r < N; r += kSize)
-      violations = packet::por(violations, packet::por(not_finite(state.data() + r), not_finite(magnitudes.data() + r)));
+    for (int r = 0; r < N; r += kSize) {
+      violations = packet::por(violations, not_finite(state.data() + r));
+      violations = packet::por(violations, not_finite(magnitudes.data() + r));
+    }
     for_each_column<N>(N, [&](auto column) {
       constexpr int c = column;
       const Packet bound = packet::pset1<Packet>(magnitudes[c] * (1.0 + kPosteriorTolerance));
