@@ -416,7 +416,8 @@ TEST(Ekf, PosteriorCheckAtFixedSizeAgreesWithTheRuleEntryByEntry) {
   for (int trial = 0; trial < 2000; ++trial) {
     Covariance<N> near = P;
     const int r = static_cast<int>(generator() % N), c = static_cast<int>(generator() % N);
-    if (r != c) near(r, c) = near(c, r) = (1.0 + 0.01 * normal(generator)) * std::sqrt(P(r, r) * P(c, c));
+    const double sign = generator() % 2 == 0 ? 1.0 : -1.0;
+    if (r != c) near(r, c) = near(c, r) = sign * (1.0 + 0.01 * normal(generator)) * std::sqrt(P(r, r) * P(c, c));
     EXPECT_EQ(detail::posterior_valid(x, near), posterior_rule<N>(x, near)) << trial;
     ++cases;
   }
