@@ -350,6 +350,23 @@ Estimate ball_quadrature(const ReducedBall& ball, int coordinate, double slack) 
 // 2 ns a term); beyond, the quadrature takes over.
 constexpr int kRubenMaxTerms = 4000;
 
+/// For the term k = 0 .. kRubenMaxTerms-1 of ruben_series<n>, with m = k + 1:
+///   [0] 1 / (m (n/2 + m)),  which gives both 1/m and 1/(n/2 + m), and
+///   [1] (n/2 + m) / 2 times [0], that is 1 / (2m),
+/// the very doubles the loop would compute (the same operations, rounded the same way, at
+/// compile time; 64 KB for each n), so that no term waits on a division.
+template <int n>
+constexpr auto kRubenReciprocals = [] {
+  std::array<std::array<double, 2>, kRubenMaxTerms> table{};
+  const double half_n = 0.5 * n;
+  for (int k = 0; k < kRubenMaxTerms; ++k) {
+    const double order = k + 1.0;
+    table[k][0] = 1.0 / (order * (half_n + order));
+    table[k][1] = 0.5 * (half_n + order) * table[k][0];
+  }
+  return table;
+}();
+
 /// Docs section 3.2: Ruben (1962), P(Q <= 1) for Q = sum_i lambda_i (z_i + delta_i)^2, as the
 /// mixture sum_k a_k P(chi^2_{n+2k} <= 1/beta), beta = lambda_min, whose weights a_k >= 0
 /// sum to 1. Truncated after K terms the remainder lies in [0, (1 - sum_{k<K} a_k) F_{n+2K}].
@@ -409,27 +426,25 @@ std::optional<Estimate> ruben_series(const ReducedBall& ball, double absolute_to
   double weighted = 0.0;                                  // sum_{j<=k} t_j S_j
 
   double order = 1.0;  // k + 1, kept as a double (no int-to-double conversion per term)
-  // Term k in two halves: S_k, the chi-square sums and t_{k+1}, returning the term's reciprocal;
-  // then a_{k+1}. The truncation test sits between the halves of every 8th term, so that the
-  // seven terms before it run without a branch (the test costs more than a term).
+  const std::array<double, 2>* reciprocals = kRubenReciprocals<n>.data();  // term k's
+  // Term k in two halves: S_k, the chi-square sums and t_{k+1}; then a_{k+1}. The truncation
+  // test sits between the halves of every 8th term, so that the seven terms before it run
+  // without a branch (the test costs more than a term).
   auto chi_square_half = [&] {
     const double sum = weight_sum + a;
-    weight_compensation += (weight_sum >= a) ? (weight_sum - sum) + a : (a - sum) + weight_sum;
+    // Neumaier's compensation, the larger addend first (max and min: no branch).
+    weight_compensation += (std::max(weight_sum, a) - sum) + std::min(weight_sum, a);
     weight_sum = sum;
     weighted += t * (weight_sum + weight_compensation);
     upper += t;
-    // One division per term gives both 1/(k+1) and 1/(n/2+k+1): the divider, not the
-    // arithmetic, would otherwise set the speed of this loop.
-    const double reciprocal = 1.0 / (order * (half_n + order));
-    t *= half_y * order * reciprocal;  // t_{k+1}
-    return reciprocal;
+    t *= half_y * order * (*reciprocals)[0];  // t_{k+1}
   };
-  auto weight_half = [&](double reciprocal) {
+  auto weight_half = [&] {
     // Summed as a tree and with h Y formed apart, the chain a_k -> a_{k+1} is one multiply-add.
     const Pair products = u_weight_pair * u_pair + v_weight_pair * v_pair;
     const double pair_sum = products[0] + products[1];
     const double x_weight = n == 3 ? (u_weight[0] * u_first + v_weight[0] * v_first) + pair_sum : pair_sum;
-    const double half_reciprocal = 0.5 * (half_n + order) * reciprocal;  // 1 / (2(k+1))
+    const double half_reciprocal = (*reciprocals)[1];  // 1 / (2(k+1))
     const double next = half_reciprocal * x_weight + (half_reciprocal * y_weight) * a;  // a_{k+1}
     u_pair = q_pair * u_pair + a;
     v_pair = q_pair * v_pair + u_pair;
@@ -439,11 +454,15 @@ std::optional<Estimate> ruben_series(const ReducedBall& ball, double absolute_to
     }
     a = next;
     order += 1.0;
+    ++reciprocals;
   };
   static_assert(kRubenMaxTerms % 8 == 0);
   for (int k = 7; k < kRubenMaxTerms; k += 8) {
-    for (int j = 0; j < 7; ++j) weight_half(chi_square_half());
-    const double reciprocal = chi_square_half();
+    for (int j = 0; j < 7; ++j) {
+      chi_square_half();
+      weight_half();
+    }
+    chi_square_half();
 
     // Truncation after K = k+1 terms. F_{n+2K}(y) = 1 - upper while that is accurate; beyond,
     // sum_{j>=K} t_j <= t_K / (1 - rho) with rho = (y/2) / (n/2 + K + 1) < 1.
@@ -475,7 +494,7 @@ std::optional<Estimate> ruben_series(const ReducedBall& ball, double absolute_to
         return Estimate{weighted + partial * chi_square_tail, tail_weight * chi_square_tail};
       }
     }
-    weight_half(reciprocal);
+    weight_half();
   }
   return std::nullopt;
 }
