@@ -46,6 +46,12 @@ target_include_directories(copterhealth PUBLIC
 target_link_libraries(copterhealth PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE yaml-cpp Boost::headers)
 target_compile_options(copterhealth PRIVATE -Wall -Wextra -Wpedantic)
+if(COPTERHEALTH_NATIVE)
+  # Code that includes the headers must see the same instruction set: Eigen aligns its
+  # fixed-size types to the widest vector it may use (64 bytes with AVX-512, 16 with SSE2), so
+  # a consumer built without -march=native would disagree with the library on their layout.
+  target_compile_options(copterhealth INTERFACE -march=native)
+endif()
 set_target_properties(copterhealth PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # The command-line tool: parses, wires, prints; no math here.
