@@ -112,6 +112,14 @@ TEST(Dynamics, EulerStepIsEquationFour) {
 }
 
 TEST(Dynamics, StepWithJacobianGivesTheSameValuesAsTheTwoCalls) {
+  // Bit for bit in the portable build. Where the compiler may fuse a * b + c into one rounding
+  // (FMA, as -DCOPTERHEALTH_NATIVE=ON gives on CPUs that have it), it fuses the two code paths
+  // differently: there they agree up to rounding.
+#ifdef __FMA__
+  constexpr double kRounding = 1e-14;
+#else
+  constexpr double kRounding = 0.0;
+#endif
   const VehicleParameters vehicle;
   Random rng(5);
   for (int trial = 0; trial < 50; ++trial) {
@@ -119,8 +127,12 @@ TEST(Dynamics, StepWithJacobianGivesTheSameValuesAsTheTwoCalls) {
     const Input u = random_input(rng);
     StateJacobian A = StateJacobian::Constant(7.0);  // every entry must be overwritten
     const State next = euler_step_with_jacobian(vehicle, 0.01, x, u, A);
-    ASSERT_EQ(next, euler_step(vehicle, 0.01, x, u)) << "trial " << trial;
-    ASSERT_EQ(A, euler_step_jacobian(vehicle, 0.01, x, u)) << "trial " << trial;
+    const State expected_next = euler_step(vehicle, 0.01, x, u);
+    const StateJacobian expected_A = euler_step_jacobian(vehicle, 0.01, x, u);
+    ASSERT_LE((next - expected_next).cwiseAbs().maxCoeff(), kRounding * expected_next.cwiseAbs().maxCoeff())
+        << "trial " << trial << "\n" << next.transpose() << "\n" << expected_next.transpose();
+    ASSERT_LE((A - expected_A).cwiseAbs().maxCoeff(), kRounding * expected_A.cwiseAbs().maxCoeff())
+        << "trial " << trial << "\n" << A << "\n\n" << expected_A;
   }
 }
 
