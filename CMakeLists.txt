@@ -15,6 +15,13 @@ option(COPTERHEALTH_WITH_MPI "campaign spreads its flights over MPI ranks (OpenM
 option(COPTERHEALTH_NATIVE "Optimise for this machine's CPU (-march=native): not portable, off by default" OFF)
 if(COPTERHEALTH_NATIVE)
   add_compile_options(-march=native)
+  # GCC 12's AVX and AVX-512 intrinsics initialise their "don't care" operands with themselves
+  # (__m256d __Y = __Y), which -Wall, once they are inlined, reports some 2 400 times in this
+  # build (GCC bug 105593, fixed in GCC 13). The portable build, which CI compiles, keeps
+  # these warnings.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+    add_compile_options(-Wno-uninitialized -Wno-maybe-uninitialized)
+  endif()
 endif()
 option(COPTERHEALTH_BUILD_FUZZERS "Build the libFuzzer targets of tests/fuzz (clang only; scripts/fuzz.sh)" OFF)
 if(COPTERHEALTH_BUILD_FUZZERS AND NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
