@@ -14,7 +14,7 @@ option(COPTERHEALTH_BUILD_PYTHON "Build the Python module when pybind11 and Pyth
 option(COPTERHEALTH_WITH_MPI "campaign spreads its flights over MPI ranks (OpenMPI, Debian libopenmpi-dev)" OFF)
 option(COPTERHEALTH_NATIVE "Optimise for this machine's CPU (-march=native): not portable, off by default" OFF)
 if(COPTERHEALTH_NATIVE)
-  add_compile_options(-march=native)
+  # -march=native itself is a PUBLIC option of the library (below): every target links it.
   # GCC 12's AVX and AVX-512 intrinsics initialise their "don't care" operands with themselves
   # (__m256d __Y = __Y), which -Wall, once they are inlined, reports some 2 400 times in this
   # build (GCC bug 105593, fixed in GCC 13). The portable build, which CI compiles, keeps
@@ -54,10 +54,11 @@ target_link_libraries(copterhealth PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_
   PRIVATE yaml-cpp Boost::headers)
 target_compile_options(copterhealth PRIVATE -Wall -Wextra -Wpedantic)
 if(COPTERHEALTH_NATIVE)
-  # Code that includes the headers must see the same instruction set: Eigen aligns its
-  # fixed-size types to the widest vector it may use (64 bytes with AVX-512, 16 with SSE2), so
-  # a consumer built without -march=native would disagree with the library on their layout.
-  target_compile_options(copterhealth INTERFACE -march=native)
+  # PUBLIC: the library, every target of this build and code built against the installed
+  # package must see the same instruction set. Eigen aligns its fixed-size types to the widest
+  # vector it may use (64 bytes with AVX-512, 16 with SSE2), so a consumer built without
+  # -march=native would disagree with the library on their layout.
+  target_compile_options(copterhealth PUBLIC -march=native)
 endif()
 set_target_properties(copterhealth PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
