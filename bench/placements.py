@@ -27,8 +27,6 @@ UNITS = {"ns": 1e-3, "us": 1.0, "ms": 1e3, "s": 1e6}  # to microseconds
 
 def run(binary, pad, benchmark_filter, repetitions, out_file):
     env = dict(os.environ, COPTERHEALTH_PLACEMENT_PAD="x" * pad)
-    if not os.access(binary, os.X_OK):
-        sys.exit(f"placements.py: {binary}: not an executable file")
     result = subprocess.run([binary, f"--benchmark_filter={benchmark_filter}",
                              f"--benchmark_repetitions={repetitions}", f"--benchmark_out={out_file}",
                              "--benchmark_out_format=json"],
@@ -52,13 +50,16 @@ def main():
     parser.add_argument("--placements", type=int, default=16, help="environment paddings 0, 256, ...")
     parser.add_argument("--out", help="directory for the JSON of every run (default: a temporary one)")
     args = parser.parse_args()
+    for binary in args.binaries:
+        if not os.access(binary, os.X_OK):
+            sys.exit(f"placements.py: {binary}: not an executable file")
     out = args.out or tempfile.mkdtemp(prefix="placements-")
     os.makedirs(out, exist_ok=True)
 
     samples = {}  # (benchmark, binary) -> (all times, per-placement medians)
+    count = len(args.binaries)
     for i in range(args.placements):
         pad = 256 * i
-        count = len(args.binaries)
         for index in [(i + k) % count for k in range(count)]:  # the order rotated
             binary = args.binaries[index]
             out_file = os.path.join(out, f"{index}-{os.path.basename(binary)}.pad{pad}.json")
