@@ -34,6 +34,7 @@ find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Boost 1.74 REQUIRED)  # header-only: Boost.Math for confidence intervals
 find_package(Threads REQUIRED)
+find_package(OpenSSL REQUIRED COMPONENTS Crypto)  # SHA-256 of the field test bench's labels
 
 # Built-in scenarios live as YAML files in scenarios/ and are embedded in the library.
 include(cmake/EmbedScenarios.cmake)
@@ -51,7 +52,7 @@ target_include_directories(copterhealth PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:include>)
 target_link_libraries(copterhealth PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads
-  PRIVATE yaml-cpp Boost::headers)
+  PRIVATE yaml-cpp Boost::headers OpenSSL::Crypto)
 target_compile_options(copterhealth PRIVATE -Wall -Wextra -Wpedantic)
 if(COPTERHEALTH_NATIVE)
   # PUBLIC: the library, every target of this build and code built against the installed

@@ -5,7 +5,7 @@ set -euo pipefail
 packages=(
   cmake g++ make pkg-config ccache
   libeigen3-dev libcli11-dev nlohmann-json3-dev libyaml-cpp-dev
-  libgtest-dev libbenchmark-dev libboost-dev
+  libgtest-dev libbenchmark-dev libboost-dev libssl-dev
   python3 python3-matplotlib python3-numpy python3-pytest python3-dev pybind11-dev
   libopenmpi-dev openmpi-bin
   clang-14 libclang-rt-14-dev   # scripts/fuzz.sh: libFuzzer

@@ -36,5 +36,7 @@ void add_simulate_command(CLI::App& app, Action& action);
 void add_health_degree_command(CLI::App& app, Action& action);
 void add_ulog_command(CLI::App& app, Action& action);
 void add_imm_command(CLI::App& app, Action& action);
+void add_inject_command(CLI::App& app, Action& action);
+void add_score_command(CLI::App& app, Action& action);
 
 }  // namespace copterhealth::cli

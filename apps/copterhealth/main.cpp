@@ -117,6 +117,8 @@ int main(int argc, char** argv) {
   cli::add_health_degree_command(app, action);
   cli::add_ulog_command(app, action);
   cli::add_imm_command(app, action);
+  cli::add_inject_command(app, action);
+  cli::add_score_command(app, action);
   // A first word that names no command is refused as such (CLI11 would only say that a
   // command is required).
   if (argc > 1 && argv[1][0] != '-') {

@@ -721,6 +721,7 @@ class ULogParser {
     // Read from the stored record, which always has record_size bytes.
     const std::uint64_t timestamp = load_unsigned(store.records.data() + (store.records.size() - record) + store.timestamp_offset, 8);
     store.timestamps.push_back(timestamp);
+    store.message_offsets.push_back(at);
     ++subscription.samples;
     latest_timestamp_ = std::max(latest_timestamp_, timestamp);
   }
@@ -800,6 +801,12 @@ const std::vector<std::uint64_t>* ULog::timestamps(std::string_view topic, unsig
   const ULogSubscription* found = subscription(topic, instance);
   if (found == nullptr || !found->problem.empty()) return nullptr;
   return &stores_[std::size_t(found - subscriptions_.data())].timestamps;
+}
+
+const std::vector<std::size_t>* ULog::message_offsets(std::string_view topic, unsigned instance) const {
+  const ULogSubscription* found = subscription(topic, instance);
+  if (found == nullptr || !found->problem.empty()) return nullptr;
+  return &stores_[std::size_t(found - subscriptions_.data())].message_offsets;
 }
 
 namespace {

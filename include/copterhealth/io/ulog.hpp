@@ -207,6 +207,9 @@ class ULog {
   std::optional<TimeSeries> series(std::string_view topic, unsigned instance, std::string_view field) const;
   /// The timestamps of one subscription's samples, in file order.
   const std::vector<std::uint64_t>* timestamps(std::string_view topic, unsigned instance = 0) const;
+  /// The byte offset in the file of the 'D' message of each stored sample, parallel to
+  /// timestamps(): what an editor of the file (io/ulog_injection.hpp) needs.
+  const std::vector<std::size_t>* message_offsets(std::string_view topic, unsigned instance = 0) const;
 
  private:
   friend class ULogParser;
@@ -215,6 +218,7 @@ class ULog {
   struct Store {                          // the samples of one subscription
     std::vector<std::byte> records;       // samples * record_size bytes
     std::vector<std::uint64_t> timestamps;
+    std::vector<std::size_t> message_offsets;
     std::uint32_t timestamp_offset = 0;
     bool has_timestamp = false;
   };
