@@ -49,19 +49,15 @@ struct ScoreOptions {
   std::string json;
 };
 
-struct ScoreCase {
-  std::string labels, flight, reference;
-};
-
 /// The cases of a batch file: {"cases": [{"labels": ..., "flight": ..., "reference": ...}]},
 /// paths relative to the batch file.
-std::vector<ScoreCase> batch_cases(const std::string& path) {
+std::vector<io::ScoreCaseFiles> batch_cases(const std::string& path) {
   const auto j = io::parse_json_document(io::read_text_file(path), path);
   const auto cases = j.find("cases");
   if (!j.is_object() || cases == j.end() || !cases->is_array())
     throw InputError(path, 0, "cases", "expected {\"cases\": [{\"labels\": ..., \"flight\": ...}, ...]}");
   const auto base = std::filesystem::path(path).parent_path();
-  std::vector<ScoreCase> out;
+  std::vector<io::ScoreCaseFiles> out;
   for (std::size_t i = 0; i < cases->size(); ++i) {
     const auto& c = (*cases)[i];
     auto file = [&](const char* key, bool required) -> std::string {
@@ -77,13 +73,6 @@ std::vector<ScoreCase> batch_cases(const std::string& path) {
   return out;
 }
 
-std::string case_name(const std::string& labels_path) {
-  std::string name = std::filesystem::path(labels_path).filename().string();
-  for (const std::string suffix : {".labels.json", ".json"})
-    if (name.size() > suffix.size() && name.ends_with(suffix)) return name.substr(0, name.size() - suffix.size());
-  return name;
-}
-
 std::string cell(const std::optional<double>& v, const char* format = "%.3f") {
   if (!v) return "-";
   char text[32];
@@ -93,7 +82,7 @@ std::string cell(const std::optional<double>& v, const char* format = "%.3f") {
 std::string cell(const std::optional<bool>& v) { return v ? (*v ? "yes" : "no") : "-"; }
 
 int run_score(const ScoreOptions& options) {
-  std::vector<ScoreCase> cases;
+  std::vector<io::ScoreCaseFiles> cases;
   if (!options.batch.empty()) cases = batch_cases(options.batch);
   if (options.labels.size() != options.flights.size())
     throw InputError("", 0, "--flight", "give one --flight per --labels (" + std::to_string(options.labels.size()) +
@@ -107,20 +96,8 @@ int run_score(const ScoreOptions& options) {
   fieldtest::ScoreOptions settings;
   settings.dwell_s = options.dwell;
   std::vector<fieldtest::CaseScore> scores;
-  nlohmann::ordered_json case_list = nlohmann::ordered_json::array();
-  for (const auto& c : cases) {
-    const auto labels = io::read_labels(c.labels);
-    const auto trace = io::read_detector_trace(c.flight);
-    std::optional<fieldtest::ReferenceTrack> reference;
-    if (!c.reference.empty()) reference = io::read_reference_track(c.reference);
-    auto score = fieldtest::score_case(case_name(c.labels), labels, trace, reference ? &*reference : nullptr, settings);
-    auto j = io::case_score_json(score);
-    j["labels"] = c.labels;
-    j["flight"] = c.flight;
-    case_list.push_back(std::move(j));
-    scores.push_back(std::move(score));
-  }
-  const auto totals = fieldtest::score_totals(scores);
+  fieldtest::ScoreTotals totals;
+  const auto json = io::score_files(cases, settings, &scores, &totals);
 
   std::printf("%-40s %8s %9s %6s %9s %8s %9s %7s %8s\n", "case", "detected", "1st-alarm", "domin.", "delay_s",
               "pre-FA", "FA/min", "brier", "p95_m");
@@ -139,10 +116,7 @@ int run_score(const ScoreOptions& options) {
               cell(totals.brier_mean).c_str());
   if (!options.json.empty()) {
     io::AtomicOutputFile out(options.json);
-    out.stream() << nlohmann::ordered_json{{"dwell_s", options.dwell}, {"cases", case_list},
-                                   {"totals", io::score_totals_json(totals)}}
-                        .dump(2)
-                 << '\n';
+    out.stream() << json.dump(2) << '\n';
     out.commit();
   }
   return kExitOk;

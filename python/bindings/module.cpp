@@ -22,11 +22,13 @@
 #include "copterhealth/evaluation/log_evaluation.hpp"
 #include "copterhealth/evaluation/recorded_steps.hpp"
 #include "copterhealth/health/region_probability.hpp"
+#include "copterhealth/io/fieldtest_json.hpp"
 #include "copterhealth/io/flight_file.hpp"
 #include "copterhealth/io/log_flight_csv.hpp"
 #include "copterhealth/io/mixture_json.hpp"
 #include "copterhealth/io/scenario_file.hpp"
 #include "copterhealth/io/ulog.hpp"
+#include "copterhealth/io/ulog_injection.hpp"
 #include "copterhealth/multicopter/simulator.hpp"
 
 namespace py = pybind11;
@@ -502,6 +504,40 @@ py::dict read_ulog(const py::object& path_in) {
   return out;
 }
 
+/// A JSON value as Python objects (dict, list, float, ...).
+py::object to_python(const nlohmann::ordered_json& value) {
+  return py::module_::import("json").attr("loads")(value.dump());
+}
+
+py::object inject(const py::object& input, const py::object& out, const std::vector<std::string>& faults,
+                  std::uint64_t seed) {
+  std::vector<fieldtest::FaultSpec> specs;
+  for (const auto& text : faults) specs.push_back(fieldtest::parse_fault_spec(text));
+  return to_python(io::labels_json(io::write_injected_log(path_text(input), specs, seed, path_text(out))));
+}
+
+/// One path or a list of them.
+std::vector<std::string> paths(const py::object& value) {
+  if (value.is_none()) return {};
+  if (py::isinstance<py::list>(value) || py::isinstance<py::tuple>(value)) {
+    std::vector<std::string> out;
+    for (const auto item : value) out.push_back(path_text(item));
+    return out;
+  }
+  return {path_text(value)};
+}
+
+py::object score(const py::object& labels, const py::object& flight, const py::object& reference, double dwell) {
+  const auto l = paths(labels), f = paths(flight), r = paths(reference);
+  if (l.size() != f.size()) throw InputError("", 0, "flight", "give one flight per labels file");
+  if (!r.empty() && r.size() != l.size()) throw InputError("", 0, "reference", "give one reference per labels file, or none");
+  std::vector<io::ScoreCaseFiles> cases;
+  for (std::size_t i = 0; i < l.size(); ++i) cases.push_back({l[i], f[i], r.empty() ? "" : r[i]});
+  fieldtest::ScoreOptions options;
+  options.dwell_s = dwell;
+  return to_python(io::score_files(cases, options));
+}
+
 }  // namespace
 }  // namespace copterhealth::python
 
@@ -566,6 +602,22 @@ center (3,). Validated like mixture.json (messages name components[j].cov etc.).
 sample and the flattened fields of the topic (timestamp in microseconds first, as logged). A
 topic's instance n > 0 is keyed "topic[n]". Topics whose format cannot be decoded are left out.
 Integer fields wider than 53 bits other than the timestamp are exact only up to 2**53.)");
+
+  m.def("inject", &inject, py::arg("input"), py::arg("out"), py::arg("faults") = std::vector<std::string>{},
+        py::arg("seed") = 1,
+        R"(Write a copy of a PX4 ULog with labelled sensor faults, as `copterhealth inject`.
+
+faults: SPECs like "gps.noise:std=7,start=30,duration=20" (docs/field-test-bench.md); none: a
+clean copy. Writes out and its labels file (out.labels.json for out.ulg) and returns the labels
+as a dict (docs/formats.md).)");
+
+  m.def("score", &score, py::arg("labels"), py::arg("flight"), py::arg("reference") = py::none(),
+        py::arg("dwell") = 0.5,
+        R"(Score detectors' flight.csv files against labels, as `copterhealth score --json`.
+
+labels, flight (and reference, the flight.csv of evaluate on the clean source log): one path
+each, or lists of paths paired in order. Returns {"dwell_s", "cases", "totals"}
+(docs/field-test-bench.md).)");
 
   py::class_<Estimator>(m, "Estimator", R"(An estimator for online use, one step at a time, with the same
 start and results as evaluate(): the first step's readings start the filter.)")

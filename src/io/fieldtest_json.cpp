@@ -1,6 +1,7 @@
 #include "copterhealth/io/fieldtest_json.hpp"
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 
 #include "copterhealth/core/error.hpp"
@@ -190,6 +191,36 @@ ordered_json score_totals_json(const ScoreTotals& t) {
           {"brier_mean", optional_json(t.brier_mean)},
           {"position_error_p95_mean_m", optional_json(t.position_error_p95_mean_m)},
           {"confusion_s", confusion_json(t.confusion_s)}};
+}
+
+std::string case_name(const std::string& labels_path) {
+  std::string name = std::filesystem::path(labels_path).filename().string();
+  for (const std::string suffix : {".labels.json", ".json"})
+    if (name.size() > suffix.size() && name.ends_with(suffix)) return name.substr(0, name.size() - suffix.size());
+  return name;
+}
+
+ordered_json score_files(const std::vector<ScoreCaseFiles>& cases, const ScoreOptions& options,
+                         std::vector<CaseScore>* scores_out, ScoreTotals* totals_out) {
+  std::vector<CaseScore> scores;
+  ordered_json list = ordered_json::array();
+  for (const auto& c : cases) {
+    const auto labels = read_labels(c.labels);
+    const auto trace = read_detector_trace(c.flight);
+    std::optional<ReferenceTrack> reference;
+    if (!c.reference.empty()) reference = read_reference_track(c.reference);
+    auto score = score_case(case_name(c.labels), labels, trace, reference ? &*reference : nullptr, options);
+    auto j = case_score_json(score);
+    j["labels"] = c.labels;
+    j["flight"] = c.flight;
+    list.push_back(std::move(j));
+    scores.push_back(std::move(score));
+  }
+  const ScoreTotals totals = score_totals(scores);
+  ordered_json out = {{"dwell_s", options.dwell_s}, {"cases", list}, {"totals", score_totals_json(totals)}};
+  if (scores_out) *scores_out = std::move(scores);
+  if (totals_out) *totals_out = totals;
+  return out;
 }
 
 }  // namespace copterhealth::io

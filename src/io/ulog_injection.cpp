@@ -399,9 +399,11 @@ std::array<const ULogFlatField*, 3> field_components(const Topic& t) {
   return {t.field("x"), t.field("y"), t.field("z")};
 }
 
-/// Throttle in [0, 1] over time: |vehicle_thrust_setpoint.xyz[2]|, else actuator_controls_0.control[3].
+/// Throttle in [0, 1] over time: |vehicle_thrust_setpoint.xyz[2]|, else actuator_controls_0.control[3],
+/// else |vehicle_attitude_setpoint.thrust_body[2]| (older logs), the first of them that has samples.
 std::function<double(std::uint64_t)> throttle_of(const LogEditor& editor, const FaultSpec& spec) {
-  for (const auto& [name, field] : {std::pair{"vehicle_thrust_setpoint", "xyz[2]"}, std::pair{"actuator_controls_0", "control[3]"}}) {
+  for (const auto& [name, field] : {std::pair{"vehicle_thrust_setpoint", "xyz[2]"}, std::pair{"actuator_controls_0", "control[3]"},
+                                    std::pair{"vehicle_attitude_setpoint", "thrust_body[2]"}}) {
     auto topic = editor.topic(name, 0);
     if (!topic || !topic->field(field)) continue;
     return [&editor, t = *topic, f = *topic->field(field)](std::uint64_t time) {
@@ -409,8 +411,8 @@ std::function<double(std::uint64_t)> throttle_of(const LogEditor& editor, const 
       return i ? std::clamp(std::abs(editor.get(t, *i, f)), 0.0, 1.0) : 0.0;
     };
   }
-  throw InputError("", 0, "--fault", "'" + spec.text + "': a disturbance needs the throttle (vehicle_thrust_setpoint "
-                                     "or actuator_controls_0), which this log does not have");
+  throw InputError("", 0, "--fault", "'" + spec.text + "': a disturbance needs the throttle (vehicle_thrust_setpoint, "
+                                     "actuator_controls_0 or vehicle_attitude_setpoint), which this log does not have");
 }
 
 std::size_t inject_mag(Injection& in, const std::vector<Topic>& topics) {

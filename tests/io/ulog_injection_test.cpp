@@ -3,9 +3,13 @@
 // derivations, dropouts and appended data, determinism, refusals, and the shared flight logs.
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <map>
 #include <numbers>
 #include <set>
 
@@ -16,6 +20,7 @@
 #include "copterhealth/io/text_file.hpp"
 #include "copterhealth/io/ulog.hpp"
 #include "copterhealth/io/ulog_injection.hpp"
+#include "support/cli.hpp"
 #include "support/flightlogs.hpp"
 #include "support/ulog_bytes.hpp"
 
@@ -435,6 +440,71 @@ TEST(InjectionOnSharedLogs, EveryKindOnTheOctocopterChangesOnlyWhatItNames) {
     // The evaluator still reads the injected log.
     EXPECT_NO_THROW(io::read_px4_flight(log));
   }
+}
+
+// ---- the CLI and the development suite ---------------------------------------------------------
+
+TEST(InjectCli, RefusesABadSpecWritingNothingAndScoresWhatItWrites) {
+  testing::TemporaryDirectory dir;
+  const std::string log = (dir.path() / "synthetic.ulg").string(), out = (dir.path() / "out" / "f.ulg").string();
+  {
+    std::ofstream file(log, std::ios::binary);
+    const std::string bytes = synthetic_log();
+    file.write(bytes.data(), std::streamsize(bytes.size()));
+  }
+  auto bad = testing::run_cli("inject --input '" + log + "' --fault gps.nois:std=1,start=1 --out '" + out + "'");
+  EXPECT_EQ(bad.exit_code, 2) << bad.output;
+  EXPECT_NE(bad.output.find("unknown kind 'nois' for gps"), std::string::npos) << bad.output;
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "out"));
+  bad = testing::run_cli("inject --input '" + log + "' --fault gps.noise:std=1,start=30 --out '" + out + "'");
+  EXPECT_EQ(bad.exit_code, 2) << bad.output;
+  EXPECT_NE(bad.output.find("outside the log"), std::string::npos) << bad.output;
+
+  const auto good = testing::run_cli("inject --input '" + log + "' --fault baro.drift:offset=5,start=5,duration=7 --out '" + out + "'");
+  ASSERT_EQ(good.exit_code, 0) << good.output;
+  const auto labels = io::read_labels((dir.path() / "out" / "f.labels.json").string());
+  ASSERT_EQ(labels.faults.size(), 1u);
+  EXPECT_EQ(labels.faults[0].expected_mode, 3);
+  // A detector's output written by hand: baro from 5.5 s on.
+  const std::string flight = (dir.path() / "flight.csv").string();
+  {
+    std::ofstream csv(flight);
+    csv << "t,mode_id,mu_1,mu_2,mu_3,mu_4\n";
+    for (int k = 0; k < 200; ++k) {
+      const double t = 1.0 + 0.1 * k;
+      const bool baro = t >= 6.5 && t < 13.0;
+      csv << t << "," << (baro ? 3 : 1) << "," << (baro ? 0 : 1) << ",0," << (baro ? 1 : 0) << ",0\n";
+    }
+  }
+  const auto scored = testing::run_cli("score --labels '" + (dir.path() / "out" / "f.labels.json").string() +
+                                       "' --flight '" + flight + "' --json '" + (dir.path() / "s.json").string() + "'");
+  ASSERT_EQ(scored.exit_code, 0) << scored.output;
+  const auto json = nlohmann::json::parse(io::read_text_file((dir.path() / "s.json").string()));
+  EXPECT_TRUE(json["cases"][0]["detected"].get<bool>());
+  EXPECT_NEAR(json["cases"][0]["delay_s"].get<double>(), 0.5, 1e-9);
+  const auto unpaired = testing::run_cli("score --labels a.json --labels b.json --flight '" + flight + "'");
+  EXPECT_EQ(unpaired.exit_code, 2) << unpaired.output;
+}
+
+TEST(FieldSuite, TheSubsetCiScoresRunsEndToEnd) {
+  const auto logs = test::flightlog_dir();
+  if (!logs || test::flightlog_path("px4_fmuv3_quad_mission_rtl.ulg").empty()) GTEST_SKIP() << "shared flight logs not found";
+  testing::TemporaryDirectory dir;
+  const std::string script = std::string(COPTERHEALTH_TEST_DATA_DIR) + "/../../scripts/field_suite.py";
+  const std::string command = "python3 '" + script + "' --subset --cli '" COPTERHEALTH_CLI "' --logs '" + *logs +
+                              "' --out '" + dir.path().string() + "' > /dev/null 2>&1";
+  ASSERT_EQ(std::system(command.c_str()), 0) << command;
+  const auto scores = nlohmann::json::parse(io::read_text_file((dir.path() / "scores.json").string()));
+  ASSERT_EQ(scores["cases"].size(), 4u);
+  std::map<std::string, nlohmann::json> cases;
+  for (const auto& c : scores["cases"]) cases[c["name"].get<std::string>()] = c;
+  // The clean quad mission is a clean negative for today's evaluator, and a 5 m barometer step
+  // is found within a second (docs/real-flights.md).
+  EXPECT_TRUE(cases.at("quad-clean")["clean"].get<bool>());
+  EXPECT_TRUE(cases.at("quad-baro-step-5m")["detected"].get<bool>());
+  EXPECT_LT(cases.at("quad-baro-step-5m")["delay_s"].get<double>(), 1.0);
+  EXPECT_TRUE(cases.at("quad-gps-drift-1")["position_error_p95_m"].is_number());
+  EXPECT_TRUE(std::filesystem::exists(dir.path() / "table.md"));
 }
 
 }  // namespace

@@ -509,3 +509,24 @@ def test_the_worked_example_of_docs_python_md_runs_as_written(tmp_path):
     assert "recognises the GPS noise" in completed.stdout and "mean H" in completed.stdout
     figure = (tmp_path / "health_degree.png").read_bytes()
     assert figure.startswith(b"\x89PNG\r\n\x1a\n") and len(figure) > 20000
+
+
+@pytest.mark.skipif(not (SHARED_LOGS / "px4_fmuv3_quad_mission_rtl.ulg").exists(),
+                    reason="shared flight logs not beside the source tree")
+def test_inject_and_score_match_the_cli(tmp_path):
+    path = SHARED_LOGS / "px4_fmuv3_quad_mission_rtl.ulg"
+    spec = "baro.drift:offset=5,start=15,duration=12"
+    labels = copterhealth.inject(path, tmp_path / "py.ulg", [spec], seed=3)
+    run_cli("inject", "--input", path, "--fault", spec, "--seed", 3, "--out", tmp_path / "cli.ulg")
+    assert (tmp_path / "py.ulg").read_bytes() == (tmp_path / "cli.ulg").read_bytes()
+    assert labels["faults"][0]["expected_mode"] == 3 and labels["seed"] == 3
+    assert labels == json.loads((tmp_path / "py.labels.json").read_text())
+    run_cli("evaluate", "--input", tmp_path / "py.ulg", "--no-figures", "--out", tmp_path / "eval")
+    scores = copterhealth.score(tmp_path / "py.labels.json", tmp_path / "eval" / "flight.csv")
+    run_cli("score", "--labels", tmp_path / "py.labels.json", "--flight", tmp_path / "eval" / "flight.csv",
+            "--json", tmp_path / "scores.json")
+    assert scores == json.loads((tmp_path / "scores.json").read_text())
+    assert scores["cases"][0]["detected"] is True
+    with pytest.raises(copterhealth.InputError, match="unknown sensor"):
+        copterhealth.inject(path, tmp_path / "bad.ulg", ["lidar.noise:std=1,start=1"])
+    assert not (tmp_path / "bad.ulg").exists()

@@ -4,6 +4,7 @@
 
 #include <span>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -24,5 +25,18 @@ fieldtest::ReferenceTrack read_reference_track(const std::string& path);
 
 nlohmann::ordered_json case_score_json(const fieldtest::CaseScore& score);
 nlohmann::ordered_json score_totals_json(const fieldtest::ScoreTotals& totals);
+
+/// The files of one case: labels, the detector's flight.csv, optionally the clean reference.
+struct ScoreCaseFiles {
+  std::string labels, flight, reference;
+};
+/// "name" of a case: its labels file's name without ".labels.json".
+std::string case_name(const std::string& labels_path);
+
+/// Reads and scores every case: what `score --json` writes ({"dwell_s", "cases", "totals"}).
+/// The scores themselves go to `scores` and `totals` when given.
+nlohmann::ordered_json score_files(const std::vector<ScoreCaseFiles>& cases, const fieldtest::ScoreOptions& options,
+                                   std::vector<fieldtest::CaseScore>* scores = nullptr,
+                                   fieldtest::ScoreTotals* totals = nullptr);
 
 }  // namespace copterhealth::io

@@ -1,0 +1,171 @@
+#!/usr/bin/env python3
+"""The field test bench's development suite: labelled faults injected into the shared PX4
+flight logs, evaluated by `copterhealth evaluate`, scored by `copterhealth score`.
+
+    python3 scripts/field_suite.py --cli build/copterhealth --logs ../shared/data/flightlogs --out suite
+    python3 scripts/field_suite.py ... --subset          # the few cases CI scores
+
+Writes OUT/cases/NAME.ulg and NAME.labels.json, OUT/eval/NAME/ (evaluate's outputs),
+OUT/batch.json, OUT/scores.json and OUT/table.md (the tables of docs/real-flights.md).
+Every case is injected with seed 1. The magnitudes and where they come from:
+docs/field-test-bench.md.
+"""
+import argparse
+import concurrent.futures
+import json
+import os
+import subprocess
+import sys
+from collections import OrderedDict
+
+# The three PX4 vehicles, each with a fault window inside its airborne time (seconds since the
+# log's first timestamp; the airborne intervals are in each case's labels).
+LOGS = OrderedDict([
+    ("quad", ("px4_fmuv3_quad_mission_rtl.ulg", 15, 12)),
+    ("octo", ("px4_cubeorange_octo_lowbatt_failsafe_kill.ulg", 30, 20)),
+    ("hops", ("px4_fmuv5_quad_hops_gps_rejected.ulg", 2, 5)),
+])
+
+# (name, SPEC without the window): from barely visible to gross.
+FAULTS = [
+    ("gps-noise-2m", "gps.noise:std=2"),
+    ("gps-noise-5m", "gps.noise:std=5"),
+    ("gps-noise-15m", "gps.noise:std=15"),
+    ("gps-drift-0.2", "gps.drift:rate=0.2"),
+    ("gps-drift-1", "gps.drift:rate=1"),
+    ("gps-step-10m", "gps.drift:offset=10"),
+    ("gps-stuck", "gps.stuck"),
+    ("gps-dropout", "gps.dropout"),
+    ("gps-sats-5", "gps.satellites:count=5"),
+    ("gps-sats-3-2d", "gps.satellites:count=3,fix=2,accuracy=degrade"),
+    ("gps-jamming", "gps.jamming:std=3"),
+    ("baro-noise-0.5m", "baro.noise:std=0.5"),
+    ("baro-noise-3m", "baro.noise:std=3"),
+    ("baro-drift-0.05", "baro.drift:rate=0.05"),
+    ("baro-drift-0.5", "baro.drift:rate=0.5"),
+    ("baro-step-5m", "baro.drift:offset=5"),
+    ("baro-stuck", "baro.stuck"),
+    ("baro-dropout", "baro.dropout"),
+    ("mag-noise-0.02", "mag.noise:std=0.02"),
+    ("mag-noise-0.1", "mag.noise:std=0.1"),
+    ("mag-bias-0.1", "mag.bias:x=0.1"),
+    ("mag-bias-0.3", "mag.bias:x=0.3"),
+    ("mag-rotation-15", "mag.rotation:deg=15"),
+    ("mag-rotation-60", "mag.rotation:deg=60"),
+    ("mag-disturbance-0.1", "mag.disturbance:gain=0.1"),
+    ("mag-disturbance-0.4", "mag.disturbance:gain=0.4"),
+    ("mag-stuck", "mag.stuck"),
+    ("mag-dropout", "mag.dropout"),
+]
+SUBSET = [("quad", "gps-drift-1"), ("quad", "baro-step-5m"), ("quad", "mag-rotation-60"), ("quad", None)]
+
+
+def cases(subset):
+    """(case name, log key, fault name or None for the clean negative)."""
+    out = []
+    for key in LOGS:
+        out.append((f"{key}-clean", key, None))
+        out.extend((f"{key}-{name}", key, name) for name, _ in FAULTS)
+    if subset:
+        keep = {(k, f) for k, f in SUBSET}
+        out = [c for c in out if (c[1], c[2]) in keep]
+    return out
+
+
+def run(command):
+    result = subprocess.run(command, capture_output=True, text=True)
+    if result.returncode != 0:
+        sys.exit(f"field_suite: {' '.join(command)} failed ({result.returncode}):\n{result.stderr}")
+    return result
+
+
+def build_case(cli, logs, out, case):
+    name, key, fault = case
+    log, start, duration = LOGS[key]
+    specs = dict(FAULTS)
+    command = [cli, "inject", "--input", os.path.join(logs, log), "--seed", "1",
+               "--out", os.path.join(out, "cases", name + ".ulg")]
+    if fault is not None:
+        spec = specs[fault]
+        command += ["--fault", f"{spec}{',' if ':' in spec else ':'}start={start},duration={duration}"]
+    run(command)
+    run([cli, "evaluate", "--input", os.path.join(out, "cases", name + ".ulg"), "--no-figures",
+         "--out", os.path.join(out, "eval", name)])
+    return name
+
+
+def table(scores):
+    """Markdown: one row per fault kind over the three logs, then the totals."""
+    rows = OrderedDict()
+    for case in scores["cases"]:
+        kind = case["name"].split("-", 1)[1]
+        rows.setdefault(kind, []).append(case)
+    lines = ["| case | logs | detected | first alarm correct | dominant status | median delay [s] | "
+             "pre-onset false alarms | Brier | position error p95 [m] |",
+             "|---|---|---|---|---|---|---|---|---|"]
+
+    def cell(values, fmt):
+        values = [v for v in values if v is not None]
+        if not values:
+            return "-"
+        values.sort()
+        return fmt % values[(len(values) - 1) // 2]
+
+    for kind, group in rows.items():
+        positive = group[0]["positive"]
+        detected = (f"{sum(bool(c['detected']) for c in group)}/{len(group)}" if positive
+                    else f"clean {sum(bool(c['clean']) for c in group)}/{len(group)}")
+        first = f"{sum(bool(c['first_alarm_correct']) for c in group)}/{len(group)}" if positive else "-"
+        dominant = " ".join(str(c["dominant_mode"]) for c in group) if positive else "-"
+        lines.append(f"| {kind} | {len(group)} | {detected} | {first} | {dominant} | "
+                     f"{cell([c['delay_s'] for c in group], '%.2f')} | "
+                     f"{cell([c['pre_onset_false_alarm_share'] for c in group], '%.3f')} | "
+                     f"{cell([c['brier'] for c in group], '%.3f')} | "
+                     f"{cell([c['position_error_p95_m'] for c in group], '%.1f')} |")
+    t = scores["totals"]
+
+    def fmt(v, f):
+        return "-" if v is None else f % v
+
+    lines.append("")
+    lines.append(f"Totals over {t['cases']} cases: detected {t['detected']}/{t['positives']}, first alarm correct "
+                 f"{t['first_alarm_correct']}/{t['positives']}, clean negatives {t['negatives_clean']}/{t['negatives']}; "
+                 f"median delay {fmt(t['delay_median_s'], '%.2f')} s; false alarms before onset "
+                 f"{fmt(t['pre_onset_false_alarm_share'], '%.3f')} of the airborne time "
+                 f"({fmt(t['false_alarm_episodes_per_min'], '%.1f')} episodes per minute); mean Brier "
+                 f"{fmt(t['brier_mean'], '%.3f')}; mean position error p95 {fmt(t['position_error_p95_mean_m'], '%.1f')} m.")
+    return "\n".join(lines) + "\n"
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--cli", default="build/copterhealth")
+    parser.add_argument("--logs", default=os.path.join("..", "shared", "data", "flightlogs"))
+    parser.add_argument("--out", default="field-suite")
+    parser.add_argument("--subset", action="store_true", help="only the few cases CI scores")
+    parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
+    args = parser.parse_args()
+    for sub in ("cases", "eval"):
+        os.makedirs(os.path.join(args.out, sub), exist_ok=True)
+    todo = cases(args.subset)
+    with concurrent.futures.ThreadPoolExecutor(args.jobs) as pool:
+        for i, name in enumerate(pool.map(lambda c: build_case(args.cli, args.logs, args.out, c), todo), 1):
+            print(f"field_suite: [{i}/{len(todo)}] {name}", file=sys.stderr)
+    batch = {"cases": []}
+    for name, key, _ in todo:
+        case = {"labels": f"cases/{name}.labels.json", "flight": f"eval/{name}/flight.csv"}
+        case["reference"] = f"eval/{key}-clean/flight.csv"
+        batch["cases"].append(case)
+    with open(os.path.join(args.out, "batch.json"), "w") as f:
+        json.dump(batch, f, indent=2)
+    run([args.cli, "score", "--batch", os.path.join(args.out, "batch.json"),
+         "--json", os.path.join(args.out, "scores.json")])
+    with open(os.path.join(args.out, "scores.json")) as f:
+        scores = json.load(f)
+    with open(os.path.join(args.out, "table.md"), "w") as f:
+        f.write(table(scores))
+    print(open(os.path.join(args.out, "table.md")).read())
+
+
+if __name__ == "__main__":
+    main()
