@@ -95,7 +95,7 @@ std::vector<std::uint64_t> field_bits(const ULog& log, const std::string& topic,
                                       const std::string& field) {
   const auto series = log.series(topic, instance, field);
   std::vector<std::uint64_t> bits(series->values.size());
-  std::memcpy(bits.data(), series->values.data(), bits.size() * sizeof(double));
+  if (!bits.empty()) std::memcpy(bits.data(), series->values.data(), bits.size() * sizeof(double));
   return bits;
 }
 
