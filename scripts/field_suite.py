@@ -4,6 +4,7 @@ flight logs, evaluated by `copterhealth evaluate`, scored by `copterhealth score
 
     python3 scripts/field_suite.py --cli build/copterhealth --logs ../shared/data/flightlogs --out suite
     python3 scripts/field_suite.py ... --subset          # the few cases CI scores
+    python3 scripts/field_suite.py ... --set use_reports=0  # any setting of evaluate, every case
 
 Writes OUT/cases/NAME.ulg and NAME.labels.json, OUT/eval/NAME/ (evaluate's outputs),
 OUT/batch.json, OUT/scores.json and OUT/table.md (the tables of docs/real-flights.md).
@@ -79,7 +80,7 @@ def run(command):
     return result
 
 
-def build_case(cli, logs, out, case):
+def build_case(cli, logs, out, case, settings=()):
     name, key, fault = case
     log, start, duration = LOGS[key]
     specs = dict(FAULTS)
@@ -89,8 +90,11 @@ def build_case(cli, logs, out, case):
         spec = specs[fault]
         command += ["--fault", f"{spec}{',' if ':' in spec else ':'}start={start},duration={duration}"]
     run(command)
-    run([cli, "evaluate", "--input", os.path.join(out, "cases", name + ".ulg"), "--no-figures",
-         "--out", os.path.join(out, "eval", name)])
+    command = [cli, "evaluate", "--input", os.path.join(out, "cases", name + ".ulg"), "--no-figures",
+               "--out", os.path.join(out, "eval", name)]
+    for setting in settings:
+        command += ["--set", setting]
+    run(command)
     return name
 
 
@@ -144,12 +148,14 @@ def main():
     parser.add_argument("--out", default="field-suite")
     parser.add_argument("--subset", action="store_true", help="only the few cases CI scores")
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="a setting of `evaluate` for every case (repeatable)")
     args = parser.parse_args()
     for sub in ("cases", "eval"):
         os.makedirs(os.path.join(args.out, sub), exist_ok=True)
     todo = cases(args.subset)
     with concurrent.futures.ThreadPoolExecutor(args.jobs) as pool:
-        for i, name in enumerate(pool.map(lambda c: build_case(args.cli, args.logs, args.out, c), todo), 1):
+        for i, name in enumerate(pool.map(lambda c: build_case(args.cli, args.logs, args.out, c, args.set), todo), 1):
             print(f"field_suite: [{i}/{len(todo)}] {name}", file=sys.stderr)
     batch = {"cases": []}
     for name, key, _ in todo:

@@ -68,10 +68,11 @@ int evaluate_log(const EvaluateOptions& options) {
   document["estimator"] = options.estimator;
   io::write_json_file((out / "summary.json").string(), document);
   std::string recognised;
-  for (const auto& info : multicopter::kStatusTable) {
+  for (int verdict = 1; verdict < multicopter::kVerdictCount; ++verdict) {
+    const auto& info = multicopter::verdict_info(verdict);
     char share[64];
     std::snprintf(share, sizeof share, "%s %.1f%%, ", std::string(info.name).c_str(),
-                  100 * summary.time_fraction_recognised[static_cast<std::size_t>(info.status)]);
+                  100 * summary.time_fraction_recognised[static_cast<std::size_t>(verdict)]);
     recognised += share;
   }
   std::fprintf(stderr,

@@ -96,6 +96,12 @@ def draw(directory, dpi):
     for j in range(1, len(status_names) + 1):
         mask = mode == j
         strip.fill_between(t, 0, 1, where=mask, color=status_colours[j - 1], step="mid", lw=0)
+    envelope = summary.get("out_of_envelope")
+    if isinstance(envelope, dict) and np.any(mode == envelope.get("id")):
+        strip.fill_between(t, 0, 1, where=mode == envelope.get("id"), color=envelope.get("colour", "#000000"),
+                           step="mid", lw=0)
+        ax.plot([], [], color=envelope.get("colour", "#000000"), lw=6, label=envelope.get("title", "out of envelope"))
+        ax.legend(ncol=5, fontsize=7, loc="lower left")
     strip.set_yticks([])
     strip.tick_params(labelbottom=False)
 

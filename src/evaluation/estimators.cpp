@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "copterhealth/core/error.hpp"
+#include "copterhealth/evaluation/log_evaluation.hpp"
 #include "copterhealth/multicopter/observers.hpp"
 
 namespace copterhealth::evaluation {
@@ -33,8 +34,8 @@ std::unique_ptr<multicopter::Observer> estimator_for(const std::string& name, co
 }
 
 hybrid::ImmOptions log_estimator_options(const std::string& name, const std::string& option) {
-  if (name == "classic-imm") return hybrid::classic_imm_options();
-  if (name == "modified-imm") return hybrid::modified_imm_options();
+  if (name == "classic-imm") return hybrid::classic_imm_options(kLogPolicy);
+  if (name == "modified-imm") return hybrid::modified_imm_options(kLogPolicy);
   throw InputError("", 0, option, "a ULog is evaluated with classic-imm or modified-imm, not '" + name + "'");
 }
 

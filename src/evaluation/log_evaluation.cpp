@@ -4,6 +4,7 @@
 #include <cmath>
 #include <map>
 #include <numbers>
+#include <sstream>
 
 #include "copterhealth/core/angle.hpp"
 #include "copterhealth/core/error.hpp"
@@ -26,6 +27,12 @@ const Sample* at_or_before(const std::vector<Sample>& samples, double t) {
 template <class Sample>
 auto first_at_or_after(const std::vector<Sample>& samples, double t) {
   return std::lower_bound(samples.begin(), samples.end(), t, [](const Sample& s, double v) { return s.t < v; });
+}
+
+std::string shortest_text(double value) {
+  std::ostringstream text;
+  text << value;
+  return text.str();
 }
 
 void require(bool present, const std::string& flight, const char* what) {
@@ -67,30 +74,44 @@ Vector3 initial_attitude(const RecordedFlight& flight, std::size_t first_imu, do
   return attitude;
 }
 
-}  // namespace
-
-double median_step(const std::vector<RecordedFlight::Imu>& imu) {
-  if (imu.size() < 2) return 0.0;
+/// Median of successive differences of the times of imu[0..end).
+double median_step(const std::vector<RecordedFlight::Imu>& imu, std::size_t end) {
+  end = std::min(end, imu.size());
+  if (end < 2) return 0.0;
   std::vector<double> steps;
-  steps.reserve(imu.size() - 1);
-  for (std::size_t i = 1; i < imu.size(); ++i) steps.push_back(imu[i].t - imu[i - 1].t);
+  steps.reserve(end - 1);
+  for (std::size_t i = 1; i < end; ++i) steps.push_back(imu[i].t - imu[i - 1].t);
   const auto middle = steps.begin() + static_cast<std::ptrdiff_t>(steps.size() / 2);
   std::nth_element(steps.begin(), middle, steps.end());
   return *middle;
 }
 
-Vector<6> input_sample_noise(const std::vector<RecordedFlight::Imu>& imu) {
-  Vector<6> sum = Vector<6>::Zero(), sum2 = Vector<6>::Zero();
-  if (imu.size() < 3) return sum;
-  for (std::size_t i = 1; i < imu.size(); ++i) {
+}  // namespace
+
+double median_step(const std::vector<RecordedFlight::Imu>& imu) { return median_step(imu, imu.size()); }
+
+void InputNoiseEstimate::add(const RecordedFlight::Imu& sample) {
+  if (previous_) {
     Vector<6> d;
-    d << imu[i].specific_force - imu[i - 1].specific_force, imu[i].angular_rate - imu[i - 1].angular_rate;
-    sum += d;
-    sum2 += d.cwiseProduct(d);
+    d << sample.specific_force - previous_->specific_force, sample.angular_rate - previous_->angular_rate;
+    sum_ += d;
+    sum2_ += d.cwiseProduct(d);
+    ++intervals_;
   }
-  const double n = static_cast<double>(imu.size() - 1);
-  const Vector<6> variance = (sum2 / n - (sum / n).cwiseProduct(sum / n)).cwiseMax(0.0);
+  previous_ = sample;
+}
+
+Vector<6> InputNoiseEstimate::value() const {
+  if (intervals_ < 2) return Vector<6>::Zero();
+  const double n = static_cast<double>(intervals_);
+  const Vector<6> variance = (sum2_ / n - (sum_ / n).cwiseProduct(sum_ / n)).cwiseMax(0.0);
   return (variance / 2.0).cwiseSqrt();  // var(x_i - x_{i-1}) = 2 var(x) for white x
+}
+
+Vector<6> input_sample_noise(const std::vector<RecordedFlight::Imu>& imu) {
+  InputNoiseEstimate estimate;
+  for (const auto& sample : imu) estimate.add(sample);
+  return estimate.value();
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -110,21 +131,37 @@ LogCalibration calibrate(const RecordedFlight& flight, const LogEvaluationSettin
   if (settings.declination_override_deg)
     calibration.notes.push_back("declination: set to " + std::to_string(*settings.declination_override_deg) + " deg");
 
-  // The model for the log's median IMU step, with the input noises of the logged samples.
-  calibration.model = settings.model;
-  calibration.model.nominal_dt = std::clamp(median_step(flight.imu), 1e-4, settings.max_step);
-  if (settings.input_noise_from_log) {
-    const Vector<6> noise = input_sample_noise(flight.imu);
-    calibration.model.accel_noise = std::max(noise.head<3>().maxCoeff(), settings.model.accel_noise);
-    calibration.model.gyro_noise = std::max(noise.tail<3>().maxCoeff(), settings.model.gyro_noise);
-  }
-
-  // The start: the first IMU sample at or after the first GPS fix.
-  const auto first_imu = first_at_or_after(flight.imu, flight.gps.front().t);
+  // The start: the first IMU sample at or after the first GPS fix (leading calibration: and
+  // after the intervals the median step is taken from).
+  const bool whole_log = settings.calibration == CalibrationSource::whole_log;
+  auto first_imu = first_at_or_after(flight.imu, flight.gps.front().t);
+  if (!whole_log && first_imu - flight.imu.begin() < settings.calibration_intervals)
+    first_imu = flight.imu.begin() + std::min<std::ptrdiff_t>(settings.calibration_intervals,
+                                                              static_cast<std::ptrdiff_t>(flight.imu.size()));
   if (first_imu == flight.imu.end())
     throw InputError(flight.name, 0, "IMU", "no IMU sample after the first GPS fix: nothing to evaluate");
   calibration.first_imu = static_cast<std::size_t>(first_imu - flight.imu.begin());
   const double t0 = first_imu->t;
+
+  // The model for the log's median IMU step. The whole-log calibration fixes the input noises
+  // here; the leading one estimates them step by step (LogStepAssembler).
+  calibration.model = settings.model;
+  const double step = median_step(flight.imu, whole_log ? flight.imu.size() : calibration.first_imu + 1);
+  calibration.model.nominal_dt = std::clamp(step, 1e-4, settings.max_step);
+  if (settings.input_noise_from_log && whole_log) {
+    const Vector<6> noise = input_sample_noise(flight.imu);
+    calibration.model.accel_noise = std::max(noise.head<3>().maxCoeff(), settings.model.accel_noise);
+    calibration.model.gyro_noise = std::max(noise.tail<3>().maxCoeff(), settings.model.gyro_noise);
+  }
+  calibration.envelope = settings.envelope;
+  if (settings.envelope.tilt_from_log && std::isfinite(flight.failure_tilt_deg)) {
+    calibration.envelope.max_tilt_deg = flight.failure_tilt_deg;
+    calibration.notes.push_back("envelope: tilt limit " + shortest_text(flight.failure_tilt_deg) +
+                                " deg (the log's FD_FAIL_R / FD_FAIL_P)");
+  }
+  calibration.notes.push_back(whole_log ? "calibration: whole log (not causal)"
+                                        : "calibration: leading (causal), input noises over the first " +
+                                              shortest_text(settings.calibration_window) + " s");
 
   // Initial state: the latest GPS fix and the initial attitude; P(0) from the nominal noises.
   ImuModel::State& x0 = calibration.x0;
@@ -157,6 +194,84 @@ LogCalibration calibrate(const RecordedFlight& flight, const LogEvaluationSettin
 }
 
 // ---------------------------------------------------------------------------------------------
+// Report evidence
+
+namespace {
+
+/// The severity of a check exceeded by `ratio` >= 1 (value / limit): 1 + ln(ratio), capped at
+/// 6 (e^5 times the limit).
+double severity_of(double ratio) { return std::min(1.0 + std::log(ratio), 6.0); }
+
+/// The larger severity; NaN only when both are.
+double worse(double a, double b) { return std::isnan(a) ? b : std::isnan(b) ? a : std::max(a, b); }
+
+double median_of(std::vector<double> values) {
+  const auto middle = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
+  std::nth_element(values.begin(), middle, values.end());
+  return *middle;
+}
+
+}  // namespace
+
+void ReportMonitor::reading(double t, bool identical) {
+  if (!std::isnan(last_t_) && std::isnan(nominal_interval_)) {
+    first_intervals_.push_back(t - last_t_);
+    if (static_cast<int>(first_intervals_.size()) >= std::max(checks_->nominal_intervals, 1))
+      nominal_interval_ = median_of(first_intervals_);
+  }
+  if (identical) {
+    ++identical_run_;
+  } else {
+    identical_run_ = 1;
+    run_start_t_ = t;
+  }
+  last_t_ = t;
+}
+
+double ReportMonitor::severity(double t, bool reading_this_step) {
+  double severity = multicopter::kNaN;
+  if (reading_this_step && stuck())
+    severity = severity_of(static_cast<double>(identical_run_) / std::max(checks_->stuck_readings, 1));
+  if (!std::isnan(nominal_interval_)) {
+    const double timeout = std::max(checks_->timeout_min, checks_->timeout_intervals * nominal_interval_);
+    if (t - last_t_ > timeout && t - last_stale_report_t_ >= nominal_interval_) {
+      severity = worse(severity, severity_of((t - last_t_) / timeout));
+      last_stale_report_t_ = t;
+    }
+  }
+  return severity;
+}
+
+double ReceiverMonitor::severity(const RecordedFlight::GpsReceiver& r) {
+  const auto& required = *requirements_;
+  double severity = multicopter::kNaN;
+  // A value above its limit (below, for the satellites).
+  const auto above = [&](double value, double limit) {
+    if (std::isfinite(value) && limit > 0.0 && value > limit) severity = worse(severity, severity_of(value / limit));
+  };
+  if (std::isfinite(r.fix_type) && r.fix_type < 3) severity = worse(severity, 2.0);  // no 3D fix
+  if (std::isfinite(r.satellites) && r.satellites < required.satellites)
+    severity = worse(severity, severity_of(required.satellites / std::max(r.satellites, 0.5)));
+  above(r.eph, required.eph);
+  above(r.epv, required.epv);
+  above(r.sacc, required.sacc);
+  above(r.pdop, required.pdop);
+  above(r.jamming_indicator, checks_->jamming_indicator);
+  if (std::isfinite(r.jamming_state) && r.jamming_state >= checks_->jamming_state)
+    severity = worse(severity, 1.0 + r.jamming_state - checks_->jamming_state);
+  if (std::isfinite(r.noise_per_ms) && r.noise_per_ms > 0.0) {
+    if (std::isnan(noise_reference_)) {
+      first_noise_.push_back(r.noise_per_ms);
+      if (static_cast<int>(first_noise_.size()) >= std::max(checks_->noise_reports, 1))
+        noise_reference_ = median_of(first_noise_);
+    } else {
+      above(r.noise_per_ms, checks_->noise_factor * noise_reference_);
+    }
+  }
+  return severity;
+}
+
+// ---------------------------------------------------------------------------------------------
 // Step assembly
 
 LogStepAssembler::LogStepAssembler(const RecordedFlight& flight, const LogCalibration& calibration,
@@ -170,12 +285,55 @@ LogStepAssembler::LogStepAssembler(const RecordedFlight& flight, const LogCalibr
       gps_(flight.gps),
       baro_(flight.baro_altitude),
       magnetometer_(flight.magnetometer),
-      attitude_(flight.attitude) {
+      attitude_(flight.attitude),
+      receiver_(flight.gps_receiver),
+      motors_killed_(flight.motors_killed),
+      gps_report_(settings.reports),
+      baro_report_(settings.reports),
+      mag_report_(settings.reports),
+      receiver_report_(flight.gps_requirements, settings.receiver),
+      noise_window_end_(flight.imu.front().t + settings.calibration_window) {
   // Readings before the start initialised the filter; they are not steps.
   const double t0 = flight.imu[calibration.first_imu].t;
-  gps_.advance(t0 - 1e-9);
-  baro_.advance(t0 - 1e-9);
-  magnetometer_.advance(t0 - 1e-9);
+  note_readings(gps_.advance(t0 - 1e-9), baro_.advance(t0 - 1e-9), magnetometer_.advance(t0 - 1e-9));
+  for (const auto& report : receiver_.passed(receiver_.advance(t0 - 1e-9))) receiver_report_.severity(report);
+  for (std::size_t i = 0; i < calibration.first_imu && flight.imu[i].t <= noise_window_end_; ++i)
+    input_noise_.add(flight.imu[i]);
+}
+
+void LogStepAssembler::input_noises(double& accel, double& gyro) const {
+  accel = calibration_.model.accel_noise;
+  gyro = calibration_.model.gyro_noise;
+  if (settings_.calibration != CalibrationSource::leading || !settings_.input_noise_from_log) return;
+  if (input_noise_.intervals() < settings_.calibration_intervals) return;
+  const Vector<6> noise = input_noise_.value();
+  accel = std::max(noise.head<3>().maxCoeff(), accel);
+  gyro = std::max(noise.tail<3>().maxCoeff(), gyro);
+}
+
+void LogStepAssembler::note_readings(std::size_t gps, std::size_t baro, std::size_t magnetometer) {
+  const auto* previous_fix = gps_.passed(gps).data() == flight_.gps.data() ? nullptr : gps_.passed(gps).data() - 1;
+  for (const auto& fix : gps_.passed(gps)) {
+    gps_report_.reading(fix.t, previous_fix != nullptr && fix.position == previous_fix->position &&
+                                   fix.velocity == previous_fix->velocity);
+    previous_fix = &fix;
+  }
+  const auto* previous_baro = baro_.passed(baro).data() == flight_.baro_altitude.data() ? nullptr : baro_.passed(baro).data() - 1;
+  for (const auto& reading : baro_.passed(baro)) {
+    baro_report_.reading(reading.t, previous_baro != nullptr && reading.value == previous_baro->value);
+    previous_baro = &reading;
+  }
+  const auto* previous_mag =
+      magnetometer_.passed(magnetometer).data() == flight_.magnetometer.data() ? nullptr : magnetometer_.passed(magnetometer).data() - 1;
+  for (const auto& reading : magnetometer_.passed(magnetometer)) {
+    mag_report_.reading(reading.t, previous_mag != nullptr && reading.value == previous_mag->value);
+    previous_mag = &reading;
+  }
+}
+
+double LogStepAssembler::mag_reference() const {
+  if (settings_.calibration == CalibrationSource::whole_log) return calibration_.mag_reference;
+  return mag_count_ > 0 ? mag_sum_ / mag_count_ : 0.0;
 }
 
 bool LogStepAssembler::next(const ImuModel::State& estimate, LogReadings& out) {
@@ -187,35 +345,83 @@ bool LogStepAssembler::next(const ImuModel::State& estimate, LogReadings& out) {
   out.u.angular_rate = imu.angular_rate;
   out.u.dt = std::clamp(t - t_previous_, 0.0, settings_.max_step);
   t_previous_ = t;
+  if (t <= noise_window_end_) input_noise_.add(imu);
+  input_noises(out.accel_noise, out.gyro_noise);
 
   ImuModel::Measurement& y = out.y;
   y.setConstant(multicopter::kNaN);
   out.gps = nullptr;
-  if (gps_.advance(t)) {
+  const std::size_t fixes = gps_.advance(t), baro = baro_.advance(t), magnetometer = magnetometer_.advance(t);
+  note_readings(fixes, baro, magnetometer);
+  if (settings_.use_reports) {
+    double receiver = multicopter::kNaN;
+    for (const auto& report : receiver_.passed(receiver_.advance(t)))
+      receiver = worse(receiver, receiver_report_.severity(report));
+    y[kGpsReport] = worse(receiver, gps_report_.severity(t, fixes > 0));
+    y[kBaroReport] = baro_report_.severity(t, baro > 0);
+    y[kMagReport] = mag_report_.severity(t, magnetometer > 0);
+  }
+  // Readings known to be stuck measure nothing: only their report row carries them.
+  const bool stuck_ok = !settings_.use_reports;
+  if (fixes > 0 && (stuck_ok || !gps_report_.stuck())) {
     const auto* fix = out.gps = gps_.latest();
     y.segment<3>(kGpsN) = fix->position;
     if (fix->velocity_valid) y.segment<3>(kGpsVn) = fix->velocity;
     if (settings_.use_gps_accuracy && std::isfinite(fix->eph) && fix->eph > 0.0)
       y[kGpsAccuracy] = std::log(fix->eph / calibration_.model.gps_eph_nominal);
   }
-  if (baro_.advance(t)) y[kBaroD] = calibration_.baro_offset - baro_.latest()->value;
-  if (magnetometer_.advance(t)) {
+  if (baro > 0 && (stuck_ok || !baro_report_.stuck())) y[kBaroD] = calibration_.baro_offset - baro_.latest()->value;
+  motors_killed_.advance(t);
+  out.motors_killed = motors_killed_.latest() != nullptr && motors_killed_.latest()->value != 0.0;
+  attitude_.advance(t);
+  out.autopilot_roll = out.autopilot_pitch = multicopter::kNaN;
+  if (const auto* a = attitude_.latest(); a != nullptr && t - a->t <= 0.5) {
+    out.autopilot_roll = a->value[0];
+    out.autopilot_pitch = a->value[1];
+  }
+  if (magnetometer > 0 && (stuck_ok || !mag_report_.stuck())) {
     // Tilt compensation with the autopilot's roll and pitch when logged (its attitude comes from
     // the full-rate IMU), else with our estimate.
     double roll = estimate[kRoll], pitch = estimate[kPitch];
-    if (settings_.tilt_from_autopilot) {
-      attitude_.advance(t);
-      if (const auto* a = attitude_.latest(); a != nullptr && t - a->t <= 0.5) {
-        roll = a->value[0];
-        pitch = a->value[1];
-      }
+    if (settings_.tilt_from_autopilot && !std::isnan(out.autopilot_roll)) {
+      roll = out.autopilot_roll;
+      pitch = out.autopilot_pitch;
     }
     const Vector3& field = magnetometer_.latest()->value;
     y[kHeading] = multicopter::heading_from_magnetometer(field, roll, pitch, calibration_.declination);
-    if (settings_.use_mag_strength && calibration_.mag_reference > 0.0)
-      y[kMagStrength] = field.norm() / calibration_.mag_reference - 1.0;
+    if (mag_count_ < std::max(settings_.mag_reference_samples, 1)) {
+      mag_sum_ += field.norm();
+      ++mag_count_;
+    }
+    if (settings_.use_mag_strength && mag_reference() > 0.0) y[kMagStrength] = field.norm() / mag_reference() - 1.0;
   }
   return true;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Envelope
+
+bool EnvelopeMonitor::step(double t, const Vector3& specific_force, double roll, double pitch, bool motors_killed) {
+  const auto& limits = *limits_;
+  const double tilt = std::acos(std::clamp(std::cos(roll) * std::cos(pitch), -1.0, 1.0));
+  const double force = specific_force.norm();
+  // A condition that has held since `since` for at least `time`; NaN since: not holding.
+  const auto held = [t](bool holding, double& since, double time) {
+    if (!holding) since = multicopter::kNaN;
+    else if (std::isnan(since)) since = t;
+    return holding && t - since >= time;
+  };
+  const bool tilted = held(tilt > limits.max_tilt_deg * std::numbers::pi / 180.0, tilted_since_, limits.tilt_time);
+  const bool falling = held(force < limits.free_fall, falling_since_, limits.free_fall_time);
+  recent_force_.emplace_back(t, force);
+  recent_force_sum_ += force;
+  while (t - recent_force_.front().first > limits.impact_window) {
+    recent_force_sum_ -= recent_force_.front().second;
+    recent_force_.pop_front();
+  }
+  const bool impact = recent_force_sum_ / static_cast<double>(recent_force_.size()) > limits.impact;
+  if (tilted || falling || impact || (motors_killed && limits.motors_killed)) last_outside_ = t;
+  return t - last_outside_ <= limits.hold;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -279,17 +485,33 @@ hybrid::Imm<ImuModel> make_imm(const LogCalibration& calibration, const LogEvalu
 
 }  // namespace
 
+/// The rows the state is measured by (the others are evidence rows with zero H).
+constexpr int kStateRows = kHeading + 1;
+
 LogFilter::LogFilter(const LogCalibration& calibration, const LogEvaluationSettings& settings)
     : settings_(settings), imm_(make_imm(calibration, settings)) {
   for (const TestRatioGroup& group : kTestRatioGroups)
     for (int row = group.first; row <= group.last; ++row) row_gate_[static_cast<std::size_t>(row)] = settings.gates.*group.gate;
+  last_reading_t_.fill(-std::numeric_limits<double>::infinity());
+}
+
+bool LogFilter::evidence_holds(int status, double t) const {
+  const auto& anomaly = imm_.model().observation(status - 1);
+  for (int row = kGpsReport; row < kMeasurementDim; ++row)
+    if (anomaly.suspect[row] && t - last_reading_t_[row] <= settings_.hold_window) return true;
+  const auto& window = nis_window_[static_cast<std::size_t>(status - 1)];
+  if (window.empty()) return false;
+  double sum = 0.0;
+  for (const auto& [time, nis] : window) sum += nis;
+  return sum / static_cast<double>(window.size()) >= settings_.hold_ratio;
 }
 
 const TestRatios& LogFilter::step(const LogReadings& readings, const std::string& flight) {
   ImuModel& model = imm_.model();
   if (readings.gps != nullptr && settings_.gps_noise_from_receiver)
     model.set_gps_accuracy(readings.gps->eph, readings.gps->epv, readings.gps->sacc);
-  if (settings_.noise_scales_with_step) model.set_step_length(readings.u.dt);
+  model.set_input_noise(readings.accel_noise, readings.gyro_noise);
+  model.set_step_length(settings_.noise_scales_with_step ? readings.u.dt : model.settings().nominal_dt);
 
   // Test ratios against the fused estimate's one-step prediction (the EKF's own, healthy mode),
   // PX4 convention: r^2 / (gate^2 S) per row, the largest of each group.
@@ -302,11 +524,33 @@ const TestRatios& LogFilter::step(const LogReadings& readings, const std::string
     ratio[i] = multicopter::kNaN;
     const double y = readings.y[i];
     if (std::isnan(y)) continue;
+    const double since = readings.t - last_reading_t_[i];
+    last_reading_t_[i] = readings.t;
+    const double gate = row_gate_[static_cast<std::size_t>(i)];
+    if (gate == 0.0) continue;  // a row without a test ratio
     double r = y - healthy.H.row(i).dot(prior);
     if (healthy.angular[i]) r = wrap_to_pi(r);
     const double S = healthy.H.row(i) * prior_P * healthy.H.row(i).transpose() + healthy.R(i, i);
-    const double gate = row_gate_[static_cast<std::size_t>(i)];
     ratio[i] = r * r / (gate * gate * S);
+    if (i < kStateRows) {
+      // The excess innovation power, forgetting with time constant anomaly_variance_time.
+      const double keep = std::exp(-std::min(since, 1e6) / settings_.anomaly_variance_time);
+      excess_[i] = keep * excess_[i] + (1.0 - keep) * (r * r - S);
+      for (int status = 2; status <= multicopter::kHealthStatusCount; ++status)
+        if (model.observation(status - 1).suspect[i])
+          nis_window_[static_cast<std::size_t>(status - 1)].emplace_back(readings.t, r * r / S);
+    }
+  }
+  for (auto& window : nis_window_)
+    while (!window.empty() && readings.t - window.front().first > settings_.hold_window) window.pop_front();
+  if (settings_.estimate_anomaly_variance) {
+    const auto& m = model.settings();
+    for (const auto& [row, setting] :
+         {std::pair{kGpsN, m.gps_position_anomaly_variance}, std::pair{kGpsE, m.gps_position_anomaly_variance},
+          std::pair{kGpsD, m.gps_position_anomaly_variance}, std::pair{kGpsVn, m.gps_velocity_anomaly_variance},
+          std::pair{kGpsVe, m.gps_velocity_anomaly_variance}, std::pair{kGpsVd, m.gps_velocity_anomaly_variance},
+          std::pair{kBaroD, m.baro_anomaly_variance}, std::pair{kHeading, m.compass_anomaly_variance}})
+      model.set_anomaly_variance(row, std::max(setting, excess_[row]));
   }
   for (std::size_t g = 0; g < kTestRatioGroups.size(); ++g) {
     double largest = multicopter::kNaN;
@@ -326,7 +570,13 @@ const TestRatios& LogFilter::step(const LogReadings& readings, const std::string
     mixture_.add(mu, imm_.mode_mean(j).segment<3>(kPn), imm_.mode_covariance(j).block<3, 3>(kPn, kPn));
     statuses_.probabilities[j] = mu;  // one mode per status
   }
-  statuses_.recognised = imm_.recognised_mode() + 1;
+  // The verdict: the IMM's recognised status, or the status held while its evidence lasts.
+  constexpr int kHealthyStatus = static_cast<int>(multicopter::HealthStatus::healthy);
+  int recognised = imm_.recognised_mode() + 1;
+  if (recognised <= kHealthyStatus && held_ > kHealthyStatus && settings_.hold_ratio > 0.0 &&
+      evidence_holds(held_, readings.t))
+    recognised = held_;
+  held_ = statuses_.recognised = recognised;
   return ratios_;
 }
 
@@ -343,25 +593,35 @@ LogEvaluation evaluate_recorded_flight(const RecordedFlight& flight, const LogEv
 
   LogSummary summary;
   summary.notes = calibration.notes;
-  summary.accel_noise = calibration.model.accel_noise;
-  summary.gyro_noise = calibration.model.gyro_noise;
   summary.nominal_dt = calibration.model.nominal_dt;
-  summary.mag_reference = calibration.mag_reference;
   summary.t_start = flight.imu[calibration.first_imu].t;
   std::array<long, kTestRatioCount> ratio_count{}, ratio_above{};
   std::map<std::string, long> sources;
 
+  EnvelopeMonitor envelope(calibration.envelope);
   LogStep step;
   LogReadings readings;
   while (assembler.next(filter.mean(), readings)) {
-    const TestRatios& ratios = filter.step(readings, flight.name);
+    // The envelope first (the tilt of the autopilot, else of the last estimate): outside it the
+    // model does not hold, and the filter is held where it was.
+    const bool autopilot_attitude = !std::isnan(readings.autopilot_roll);
+    const double roll = autopilot_attitude ? readings.autopilot_roll : filter.mean()[kRoll];
+    const double pitch = autopilot_attitude ? readings.autopilot_pitch : filter.mean()[kPitch];
+    const bool outside =
+        envelope.step(readings.t, readings.u.specific_force, roll, pitch, readings.motors_killed) &&
+        settings.use_envelope;
+    TestRatios ratios;
+    ratios.fill(multicopter::kNaN);
+    if (!outside) ratios = filter.step(readings, flight.name);
     const auto& imm = filter.imm();
+    multicopter::StatusEstimate statuses = filter.statuses();
+    if (outside) statuses.recognised = multicopter::kOutOfEnvelope;
     step.t = readings.t;
     step.mean = imm.mean();
     step.mean[kYaw] = wrap_to_pi(step.mean[kYaw]);
     for (int i = 0; i < 3; ++i) step.position_std[i] = std::sqrt(imm.covariance()(kPn + i, kPn + i));
-    for (int j = 0; j < kModeCount; ++j) step.mu[j] = filter.statuses().probabilities[j];
-    step.mode_id = filter.statuses().recognised;
+    for (int j = 0; j < kModeCount; ++j) step.mu[j] = statuses.probabilities[j];
+    step.mode_id = statuses.recognised;
     for (int i = 0; i < kMeasurementDim; ++i) step.y[i] = readings.y[i];
     step.test_ratio = ratios;
 
@@ -374,7 +634,7 @@ LogEvaluation evaluate_recorded_flight(const RecordedFlight& flight, const LogEv
     evaluated.t = readings.t;
     evaluated.mixture = &filter.position_mixture();
     evaluated.position = imm.mean().segment<3>(kPn);
-    evaluated.statuses = &filter.statuses();
+    evaluated.statuses = &statuses;
     evaluated.centre = step.reference;
     const HealthOfStep health = evaluator.add(evaluated);
     step.H = health.H;
@@ -394,6 +654,9 @@ LogEvaluation evaluate_recorded_flight(const RecordedFlight& flight, const LogEv
   FlightEvaluation evaluation = evaluator.evaluation();
   summary.steps = evaluation.summary.steps;
   summary.t_end = assembler.last_time();
+  summary.accel_noise = readings.accel_noise;  // the last step's: the leading window's estimate
+  summary.gyro_noise = readings.gyro_noise;
+  summary.mag_reference = assembler.mag_reference();
   summary.time_fraction_recognised = evaluation.summary.recognised_share;
   summary.mean_mu = evaluation.summary.mean_status_probability;
   summary.mean_H = evaluation.summary.mean_H;

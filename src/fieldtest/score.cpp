@@ -11,7 +11,8 @@ namespace {
 
 constexpr int kHealthy = static_cast<int>(multicopter::HealthStatus::healthy);
 
-bool is_alarm(int mode) { return mode > kHealthy; }
+/// A sensor blamed (out of envelope blames none).
+bool is_alarm(int mode) { return mode > kHealthy && mode <= kStatusCount; }
 
 /// How long each row holds: to the next row; the last row as long as the one before it.
 std::vector<double> row_durations(const std::vector<double>& t) {
@@ -161,7 +162,7 @@ CaseScore score_case(const std::string& name, const FaultLabels& labels, const D
     if (!inside(airborne, trace.t[i])) continue;
     const int truth = true_status(labels, trace.t[i]);
     const int mode = trace.mode_id[i];
-    if (mode >= 0 && mode <= kStatusCount) score.confusion_s[std::size_t(truth - 1)][std::size_t(mode)] += w[i];
+    if (mode >= 0 && mode < kVerdictCount) score.confusion_s[std::size_t(truth - 1)][std::size_t(mode)] += w[i];
     double sum = 0.0;
     bool known = true;
     for (int j = 0; j < kStatusCount; ++j) {
@@ -209,7 +210,7 @@ ScoreTotals score_totals(std::span<const CaseScore> cases) {
       ++briers;
     }
     for (int i = 0; i < kStatusCount; ++i)
-      for (int j = 0; j <= kStatusCount; ++j) totals.confusion_s[std::size_t(i)][std::size_t(j)] += c.confusion_s[std::size_t(i)][std::size_t(j)];
+      for (int j = 0; j < kVerdictCount; ++j) totals.confusion_s[std::size_t(i)][std::size_t(j)] += c.confusion_s[std::size_t(i)][std::size_t(j)];
   }
   if (!delays.empty()) totals.delay_max_s = *std::max_element(delays.begin(), delays.end());
   totals.delay_median_s = quantile(delays, 0.5);

@@ -231,6 +231,16 @@ RecordedFlight read_dataflash_flight(const DataFlashLog& log, const std::string&
       flight.gps.push_back(s);
     }
     flight.notes.push_back("GPS: GPS (Status >= 3, board time T; velocity from Spd, GCrs, VZ); origin at the first 3D fix");
+    // The receiver's reports: every GPS message; HDop stands in for the PDOP requirement.
+    const auto satellites = log.column("GPS", "NSats"), hdop = log.column("GPS", "HDop");
+    for (std::size_t i = 0; i < c[0].size(); ++i) {
+      RecordedFlight::GpsReceiver r{c[1][i] * 1e-3};
+      r.fix_type = c[0][i];
+      if (satellites && satellites->size() == c[0].size()) r.satellites = (*satellites)[i];
+      if (hdop && hdop->size() == c[0].size()) r.pdop = (*hdop)[i];
+      flight.gps_receiver.push_back(r);
+    }
+    flight.gps_requirements.source = "PX4 defaults (ArduPilot's NSats and HDop held to EKF2_REQ_NSATS, EKF2_REQ_PDOP)";
   }
   if (flight.gps.empty()) missing.push_back("GPS with a 3D fix");
   if (auto baro = columns("BARO", {"TimeMS", "Alt"})) {

@@ -115,8 +115,8 @@ DetectorTrace read_detector_trace(const std::string& path) {
   while (reader.next()) {
     const double time = reader.number(t), m = reader.number(mode);
     if (!std::isfinite(time)) reader.fail(t, "expected a time");
-    if (!(m >= 0 && m <= kStatusCount && m == std::floor(m)))
-      reader.fail(mode, "expected a status id 0 .. " + std::to_string(kStatusCount));
+    if (!(m >= 0 && m < kVerdictCount && m == std::floor(m)))
+      reader.fail(mode, "expected a status id 0 .. " + std::to_string(kVerdictCount - 1));
     trace.t.push_back(time);
     trace.mode_id.push_back(static_cast<int>(m));
     auto& row = trace.mu.emplace_back();

@@ -23,7 +23,8 @@ std::vector<std::string> log_flight_columns() {
   for (int j = 1; j <= multicopter::kHealthStatusCount; ++j) columns.push_back("mu_" + std::to_string(j));
   columns.insert(columns.end(), {"mode_id", "H", "H_threshold", "pM_x", "pM_y", "pM_z", "pM_source", "y_gps_n",
                                  "y_gps_e", "y_gps_d", "y_gps_vn", "y_gps_ve", "y_gps_vd", "y_baro_d", "y_heading",
-                                 "y_mag_strength", "y_gps_accuracy"});
+                                 "y_mag_strength", "y_gps_accuracy", "y_gps_report", "y_baro_report",
+                                 "y_mag_report"});
   for (const auto& group : evaluation::kTestRatioGroups) columns.push_back("test_ratio_" + std::string(group.name));
   columns.insert(columns.end(), {"px4_x", "px4_y", "px4_z", "px4_pos_test_ratio", "px4_vel_test_ratio",
                                  "px4_hgt_test_ratio", "px4_mag_test_ratio", "px4_gps_check_fail_flags"});
@@ -109,11 +110,26 @@ const std::map<std::string, NumericSetting>& numeric_settings() {
       COPTERHEALTH_MODEL_KEY(gps_eph_nominal, 0.0, false, "m"),
       COPTERHEALTH_MODEL_KEY(gps_accuracy_log_std, 0.0, false, ""),
       COPTERHEALTH_MODEL_KEY(gps_accuracy_anomaly_variance, 0.0, true, ""),
+      COPTERHEALTH_MODEL_KEY(report_std, 0.0, false, ""),
+      COPTERHEALTH_MODEL_KEY(report_anomaly_variance, 0.0, true, ""),
 #undef COPTERHEALTH_MODEL_KEY
       {"model.initial_healthy_probability",
        {[](LogEvaluationSettings& s, double v) { s.model.initial_healthy_probability = v; }, 0.0, false, 1.0}},
       {"health.eps", {[](LogEvaluationSettings& s, double v) { s.health_set.eps = v; }, 0.0, false, kInfinity, "m"}},
       {"health.window", {[](LogEvaluationSettings& s, double v) { s.window = v; }, 0.0, false, kInfinity, "s"}},
+      {"anomaly_variance_time",
+       {[](LogEvaluationSettings& s, double v) { s.anomaly_variance_time = v; }, 0.0, false, kInfinity, "s"}},
+      {"hold_ratio", {[](LogEvaluationSettings& s, double v) { s.hold_ratio = v; }, 0.0, true, kInfinity}},
+      {"hold_window", {[](LogEvaluationSettings& s, double v) { s.hold_window = v; }, 0.0, false, kInfinity, "s"}},
+      {"envelope.max_tilt_deg",
+       {[](LogEvaluationSettings& s, double v) {
+          s.envelope.max_tilt_deg = v;
+          s.envelope.tilt_from_log = false;
+        },
+        0.0, false, 180.0, "deg"}},
+      {"envelope.hold", {[](LogEvaluationSettings& s, double v) { s.envelope.hold = v; }, 0.0, true, kInfinity, "s"}},
+      {"calibration_window",
+       {[](LogEvaluationSettings& s, double v) { s.calibration_window = v; }, 0.0, false, kInfinity, "s"}},
       {"gates.gps_position", {[](LogEvaluationSettings& s, double v) { s.gates.gps_position = v; }, 0.0, false}},
       {"gates.gps_velocity", {[](LogEvaluationSettings& s, double v) { s.gates.gps_velocity = v; }, 0.0, false}},
       {"gates.baro", {[](LogEvaluationSettings& s, double v) { s.gates.baro = v; }, 0.0, false}},
@@ -134,6 +150,7 @@ const std::map<std::string, NumericSetting>& numeric_settings() {
 std::vector<std::string> log_setting_keys() {
   std::vector<std::string> keys;
   for (const auto& [key, setting] : numeric_settings()) keys.push_back(key);
+  keys.emplace_back("calibration");
   keys.emplace_back("health.region");
   keys.emplace_back("health.centre");
   keys.emplace_back("estimator.policy");
@@ -143,6 +160,9 @@ std::vector<std::string> log_setting_keys() {
   keys.emplace_back("use_mag_strength");
   keys.emplace_back("use_gps_accuracy");
   keys.emplace_back("gps_noise_from_receiver");
+  keys.emplace_back("use_reports");
+  keys.emplace_back("estimate_anomaly_variance");
+  keys.emplace_back("use_envelope");
   keys.emplace_back("mag_reference_samples");
   return keys;
 }
@@ -154,6 +174,15 @@ void apply_log_setting(LogEvaluationSettings& settings, const std::string& assig
 }
 
 void apply_log_setting(LogEvaluationSettings& settings, const std::string& key, const std::string& value) {
+  if (key == "calibration") {
+    if (value == "leading")
+      settings.calibration = evaluation::CalibrationSource::leading;
+    else if (value == "whole-log")
+      settings.calibration = evaluation::CalibrationSource::whole_log;
+    else
+      throw InputError("", 0, "--set " + key, "expected leading or whole-log");
+    return;
+  }
   if (key == "health.region") {
     if (!health::parse(value, settings.health_set.region))
       throw InputError("", 0, "--set " + key, "expected ball or box");
@@ -183,7 +212,10 @@ void apply_log_setting(LogEvaluationSettings& settings, const std::string& key, 
                              std::pair{"noise_scales_with_step", &settings.noise_scales_with_step},
                              std::pair{"use_mag_strength", &settings.use_mag_strength},
                              std::pair{"use_gps_accuracy", &settings.use_gps_accuracy},
-                             std::pair{"gps_noise_from_receiver", &settings.gps_noise_from_receiver}}) {
+                             std::pair{"gps_noise_from_receiver", &settings.gps_noise_from_receiver},
+                             std::pair{"use_reports", &settings.use_reports},
+                             std::pair{"estimate_anomaly_variance", &settings.estimate_anomaly_variance},
+                             std::pair{"use_envelope", &settings.use_envelope}}) {
     if (key != name) continue;
     if (number != 0.0 && number != 1.0) throw InputError("", 0, "--set " + key, "expected 0 or 1");
     *flag = number == 1.0;
@@ -218,6 +250,8 @@ nlohmann::json to_json(const evaluation::LogSummary& summary, const LogEvaluatio
   for (const auto& group : evaluation::kTestRatioGroups) test_ratio_names.push_back(std::string(group.name));
   for (const auto& info : multicopter::kStatusTable)
     time_fraction[std::string(info.name)] = summary.time_fraction_recognised[static_cast<std::size_t>(info.status)];
+  const auto& envelope = multicopter::kOutOfEnvelopeInfo;
+  time_fraction[std::string(envelope.name)] = summary.time_fraction_recognised[multicopter::kOutOfEnvelope];
   nlohmann::json document = {
       {"steps", summary.steps},
       {"t_start", summary.t_start},
@@ -227,6 +261,9 @@ nlohmann::json to_json(const evaluation::LogSummary& summary, const LogEvaluatio
       {"gyro_noise_used", summary.gyro_noise},
       {"status_names", status_names_json()},
       {"statuses", statuses_json()},
+      {"out_of_envelope",
+       {{"id", multicopter::kOutOfEnvelope}, {"name", std::string(envelope.name)},
+        {"title", std::string(envelope.title)}, {"colour", std::string(envelope.colour)}}},
       {"time_fraction_recognised", time_fraction},
       {"mean_mu", summary.mean_mu},
       {"mean_H", summary.mean_H},
@@ -241,11 +278,29 @@ nlohmann::json to_json(const evaluation::LogSummary& summary, const LogEvaluatio
         {"region", std::string(health::to_string(settings.health_set.region))},
         {"centre", std::string(health::to_string(settings.health_set.centre))},
         {"window", settings.window},
+        {"calibration", settings.calibration == evaluation::CalibrationSource::leading ? "leading" : "whole-log"},
+      {"calibration_window", settings.calibration_window},
         {"tilt_from_autopilot", settings.tilt_from_autopilot},
         {"noise_scales_with_step", settings.noise_scales_with_step},
         {"use_mag_strength", settings.use_mag_strength},
         {"use_gps_accuracy", settings.use_gps_accuracy},
         {"gps_noise_from_receiver", settings.gps_noise_from_receiver},
+        {"use_reports", settings.use_reports},
+        {"estimate_anomaly_variance", settings.estimate_anomaly_variance},
+        {"anomaly_variance_time", settings.anomaly_variance_time},
+        {"hold_ratio", settings.hold_ratio},
+        {"hold_window", settings.hold_window},
+        {"use_envelope", settings.use_envelope},
+        {"envelope",
+         {{"max_tilt_deg", settings.envelope.max_tilt_deg},
+          {"tilt_from_log", settings.envelope.tilt_from_log},
+          {"tilt_time", settings.envelope.tilt_time},
+          {"free_fall", settings.envelope.free_fall},
+          {"free_fall_time", settings.envelope.free_fall_time},
+          {"impact", settings.envelope.impact},
+          {"impact_window", settings.envelope.impact_window},
+          {"motors_killed", settings.envelope.motors_killed},
+          {"hold", settings.envelope.hold}}},
         {"mag_reference_samples", settings.mag_reference_samples},
         {"policy", std::string(hybrid::to_string(settings.imm.policy))},
         {"recognition_threshold", settings.imm.recognition_threshold},
@@ -280,7 +335,9 @@ nlohmann::json to_json(const evaluation::LogSummary& summary, const LogEvaluatio
           {"mag_strength_anomaly_variance", m.mag_strength_anomaly_variance},
           {"gps_eph_nominal", m.gps_eph_nominal},
           {"gps_accuracy_log_std", m.gps_accuracy_log_std},
-          {"gps_accuracy_anomaly_variance", m.gps_accuracy_anomaly_variance}}}}}};
+          {"gps_accuracy_anomaly_variance", m.gps_accuracy_anomaly_variance},
+          {"report_std", m.report_std},
+          {"report_anomaly_variance", m.report_anomaly_variance}}}}}};
   return document;
 }
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <deque>
 #include <fstream>
 #include <numbers>
 #include <optional>
@@ -62,6 +63,56 @@ bool has_field(const ULog& log, const std::string& topic, const std::string& fie
 
 double seconds(std::uint64_t us) { return static_cast<double>(us) * 1e-6; }
 
+/// The receiver's reports of `topic` (every message, with or without a fix) and the EKF2_REQ_*
+/// parameters the autopilot held them to.
+void read_receiver_reports(const ULog& log, const std::string& topic, RecordedFlight& flight) {
+  const auto fix = log.series(topic, 0, "fix_type");
+  if (!fix) return;
+  std::deque<TimeSeries> kept;  // the fields read (a deque: growing it moves none)
+  const auto field = [&](const char* name) -> const std::vector<double>* {
+    auto series = log.series(topic, 0, name);
+    if (!series || series->values.size() != fix->values.size()) return nullptr;
+    return &kept.emplace_back(std::move(*series)).values;
+  };
+  const auto* satellites = field("satellites_used");
+  const auto* eph = field("eph");
+  const auto* epv = field("epv");
+  const auto* sacc = field("s_variance_m_s");  // a std [m/s] despite its name
+  const auto* hdop = field("hdop");
+  const auto* vdop = field("vdop");
+  const auto* jamming = field("jamming_indicator");
+  const auto* jamming_state = field("jamming_state");
+  const auto* noise = field("noise_per_ms");
+  const auto at = [](const std::vector<double>* values, std::size_t i) { return values ? (*values)[i] : multicopter::kNaN; };
+  for (std::size_t i = 0; i < fix->values.size(); ++i) {
+    if (fix->timestamps[i] == 0) continue;
+    RecordedFlight::GpsReceiver r{seconds(fix->timestamps[i])};
+    r.fix_type = fix->values[i];
+    r.satellites = at(satellites, i);
+    r.eph = at(eph, i);
+    r.epv = at(epv, i);
+    r.sacc = at(sacc, i);
+    r.pdop = std::hypot(at(hdop, i), at(vdop, i));  // as PX4's EKF forms it
+    r.jamming_indicator = at(jamming, i);
+    r.jamming_state = at(jamming_state, i);
+    r.noise_per_ms = at(noise, i);
+    flight.gps_receiver.push_back(r);
+  }
+  auto& required = flight.gps_requirements;
+  std::string logged;
+  for (auto [name, value] : {std::pair{"EKF2_REQ_NSATS", &required.satellites}, std::pair{"EKF2_REQ_EPH", &required.eph},
+                             std::pair{"EKF2_REQ_EPV", &required.epv}, std::pair{"EKF2_REQ_SACC", &required.sacc},
+                             std::pair{"EKF2_REQ_PDOP", &required.pdop}}) {
+    const auto p = log.parameters().find(name);
+    if (p == log.parameters().end() || !p->second.number() || !(*p->second.number() > 0)) continue;
+    *value = *p->second.number();
+    logged += (logged.empty() ? "" : ", ") + std::string(name) + " " + p->second.text();
+  }
+  if (!logged.empty()) required.source = "the log's parameters (" + logged + ")";
+  flight.notes.push_back("GPS receiver: " + topic + " (" + std::to_string(flight.gps_receiver.size()) +
+                         " reports); requirements from " + required.source);
+}
+
 constexpr double kInvalidRelative = 2147483647.0;  // PX4's "no sample" timestamp_relative
 
 }  // namespace
@@ -107,6 +158,7 @@ RecordedFlight read_px4_flight(const ULog& log) {
           break;
         }
     }
+    read_receiver_reports(log, topic, flight);
     for (std::size_t i = 0; i < gps->size(); ++i) {
       if ((*gps)(7, i) < 3) continue;  // no 3D fix
       const double lat = (*gps)(0, i) * angle_scale, lon = (*gps)(1, i) * angle_scale, alt = (*gps)(2, i) * alt_scale;
@@ -241,6 +293,16 @@ RecordedFlight read_px4_flight(const ULog& log) {
   }
 
   // Declination: the autopilot's EKF2_MAG_DECL [deg] when logged, else 0.
+  if (auto armed = columns(log, "actuator_armed", {"lockdown", "manual_lockdown"})) {
+    for (std::size_t i = 0; i < armed->size(); ++i)
+      flight.motors_killed.push_back(
+          {seconds(armed->timestamps[i]), ((*armed)(0, i) != 0.0 || (*armed)(1, i) != 0.0) ? 1.0 : 0.0});
+    flight.notes.push_back("motors killed: actuator_armed lockdown or manual_lockdown");
+  }
+  for (const char* name : {"FD_FAIL_R", "FD_FAIL_P"})
+    if (auto p = log.parameters().find(name); p != log.parameters().end() && p->second.number() && *p->second.number() > 0)
+      flight.failure_tilt_deg = std::isnan(flight.failure_tilt_deg) ? *p->second.number()
+                                                                    : std::min(flight.failure_tilt_deg, *p->second.number());
   if (auto p = log.parameters().find("EKF2_MAG_DECL"); p != log.parameters().end() && p->second.number()) {
     flight.declination = *p->second.number() * std::numbers::pi / 180.0;
     flight.notes.push_back("declination: EKF2_MAG_DECL = " + std::to_string(*p->second.number()) + " deg");

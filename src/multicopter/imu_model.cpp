@@ -66,11 +66,14 @@ constexpr SuspectRow kGpsSuspectRows[] = {
     {kGpsVe, &ImuModelSettings::gps_velocity_anomaly_variance},
     {kGpsVd, &ImuModelSettings::gps_velocity_anomaly_variance},
     {kGpsAccuracy, &ImuModelSettings::gps_accuracy_anomaly_variance},
+    {kGpsReport, &ImuModelSettings::report_anomaly_variance},
 };
-constexpr SuspectRow kBarometerSuspectRows[] = {{kBaroD, &ImuModelSettings::baro_anomaly_variance}};
+constexpr SuspectRow kBarometerSuspectRows[] = {{kBaroD, &ImuModelSettings::baro_anomaly_variance},
+                                                {kBaroReport, &ImuModelSettings::report_anomaly_variance}};
 constexpr SuspectRow kCompassSuspectRows[] = {
     {kHeading, &ImuModelSettings::compass_anomaly_variance},
     {kMagStrength, &ImuModelSettings::mag_strength_anomaly_variance},
+    {kMagReport, &ImuModelSettings::report_anomaly_variance},
 };
 
 std::span<const SuspectRow> suspect_rows(Sensor sensor) {
@@ -113,6 +116,16 @@ auto ImuModel::process_noise_for(double dt) const -> StateCovariance {
 }
 
 void ImuModel::set_step_length(double dt) { process_noise_ = process_noise_for(dt); }
+
+void ImuModel::set_anomaly_variance(int row, double variance) {
+  for (auto& observation : observations_)
+    if (observation.suspect[row]) observation.anomaly_variance[row] = variance;
+}
+
+void ImuModel::set_input_noise(double accel_noise, double gyro_noise) {
+  settings_.accel_noise = accel_noise;
+  settings_.gyro_noise = gyro_noise;
+}
 
 void ImuModel::set_gps_accuracy(double eph, double epv, double sacc) {
   const auto& s = settings_;
@@ -160,7 +173,8 @@ auto ImuModel::nominal_std() const -> Measurement {
   const auto& s = settings_;
   Measurement std_dev;
   std_dev << s.gps_horizontal_std, s.gps_horizontal_std, s.gps_vertical_std, s.gps_velocity_std, s.gps_velocity_std,
-      s.gps_velocity_std, s.baro_std, s.heading_std, s.mag_strength_std, s.gps_accuracy_log_std;
+      s.gps_velocity_std, s.baro_std, s.heading_std, s.mag_strength_std, s.gps_accuracy_log_std, s.report_std,
+      s.report_std, s.report_std;
   return std_dev;
 }
 

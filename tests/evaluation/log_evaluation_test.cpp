@@ -107,7 +107,8 @@ TEST(LogCalibration, RefusesAFlightWithoutASensorNamingIt) {
 
 TEST(LogStepAssembler, EachStepCarriesTheReadingsThatArrivedSinceTheLast) {
   const RecordedFlight flight = hover_flight({}, 2.0);
-  const LogEvaluationSettings settings;
+  LogEvaluationSettings settings;
+  settings.use_gps_accuracy = true;  // off by default
   const LogCalibration calibration = calibrate(flight, settings);
   LogStepAssembler assembler(flight, calibration, settings);
   LogReadings readings;
@@ -123,7 +124,12 @@ TEST(LogStepAssembler, EachStepCarriesTheReadingsThatArrivedSinceTheLast) {
       EXPECT_EQ(readings.gps->t, readings.t);
       EXPECT_NEAR(readings.y[kGpsAccuracy], std::log(0.6 / 0.7), 1e-12);
     }
-    if (!std::isnan(readings.y[kHeading])) EXPECT_NEAR(readings.y[kHeading], 0.0, 0.05);
+    if (!std::isnan(readings.y[kHeading])) {
+      EXPECT_NEAR(readings.y[kHeading], 0.0, 0.05);
+    }
+    // Sensors that report on time, with fresh values, and no receiver reports: nothing to report.
+    EXPECT_TRUE(std::isnan(readings.y[kGpsReport]) && std::isnan(readings.y[kBaroReport]) &&
+                std::isnan(readings.y[kMagReport]));
   }
   // 100.10 .. 102.00 s: 191 IMU samples. Readings before the start initialised the filter and
   // are not steps' readings; those from the start on are: the fixes at 100.1, 100.3 .. 101.9 s,

@@ -12,6 +12,8 @@
 #include <filesystem>
 #include <random>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include "copterhealth/core/error.hpp"
 #include "copterhealth/io/px4_flight.hpp"
@@ -220,7 +222,8 @@ TEST(EvaluateUlog, CleanMissionIsJudgedHealthyNearlyAllTheTime) {
   REQUIRE_FLIGHTLOG(path, "px4_fmuv3_quad_mission_rtl.ulg");
   testing::TemporaryDirectory dir;
   const FlightCsv csv = evaluate_log(path, dir);
-  ASSERT_EQ(csv.rows(), 341u);
+  // 341 IMU samples; the first 10 intervals give the median step before the first step.
+  ASSERT_EQ(csv.rows(), 331u);
   const auto is = [](int id) { return [id](double v) { return v == id; }; };
   EXPECT_GE(fraction(csv["mode_id"], is(1)), 0.97);
   EXPECT_LT(fraction(csv["mode_id"], is(2)), 0.01);  // no GPS false alarm at the far turn
@@ -237,48 +240,44 @@ TEST(EvaluateUlog, CleanMissionIsJudgedHealthyNearlyAllTheTime) {
   EXPECT_LT(fraction(fixed_q["mode_id"], is(1)), 0.95);
 }
 
-TEST(EvaluateUlog, GpsRejectedLogIsAGpsAnomalyWhereTheAutopilotsChecksFailedAndAfter) {
+TEST(EvaluateUlog, GpsRejectedLogIsAGpsAnomalyWhileTheReceiverFailsTheAutopilotsRequirements) {
   REQUIRE_FLIGHTLOG(path, "px4_fmuv5_quad_hops_gps_rejected.ulg");
   testing::TemporaryDirectory dir;
   const FlightCsv csv = evaluate_log(path, dir);
   const auto& flags = csv["px4_gps_check_fail_flags"];
-  const auto checks_failed = [&](std::size_t i) { return !std::isnan(flags[i]) && flags[i] != 0.0; };
-  const auto checks_passed = [&](std::size_t i) { return !std::isnan(flags[i]) && flags[i] == 0.0; };
-  // The autopilot's check-fail period (3.27-6.48 s in the log, taken from its own flags here).
-  const double failed_steps = fraction(flags, [](double) { return true; }, checks_failed);
-  ASSERT_GT(failed_steps, 0.0);
-  EXPECT_GE(fraction(csv["mode_id"], [](double v) { return v == 2; }, checks_failed), 0.9);
-  double mu_sum = 0.0;
-  long n = 0;
-  for (std::size_t i = 0; i < csv.rows(); ++i)
-    if (checks_failed(i)) mu_sum += csv["mu_2"][i], ++n;
-  EXPECT_GT(mu_sum / n, 0.9);
-  // After the flags cleared the autopilot still never fused GPS; we keep the GPS status.
-  EXPECT_GE(fraction(csv["mode_id"], [](double v) { return v == 2; }, checks_passed), 0.9);
-  // The receiver-accuracy ratio crosses 1 at PX4's EKF2_REQ_EPH (3 m): on the fixes while the
-  // horizontal-accuracy bit (8) of the autopilot's flags was set.
-  const auto& accuracy = csv["test_ratio_gps_accuracy"];
+  const auto& mode = csv["mode_id"];
+  // The autopilot's check-fail period (3.27-6.48 s in the log, taken from its own flags here),
+  // less the hard landing at 5.6 s that is out of envelope (5).
+  const auto checks_failed = [&](std::size_t i) { return !std::isnan(flags[i]) && flags[i] != 0.0 && mode[i] != 5; };
+  ASSERT_GT(fraction(flags, [](double) { return true; }, checks_failed), 0.0);
+  EXPECT_GE(fraction(mode, [](double v) { return v == 2; }, checks_failed), 0.9);
+  // The receiver reports eph 2.2-5.5 m and epv 3.8-9.4 m against the log's EKF2_REQ_EPH 3 m and
+  // EKF2_REQ_EPV 5 m: every fix while the autopilot's horizontal-accuracy bit (8) was set
+  // fills the GPS report row.
+  const auto& report = csv["y_gps_report"];
   const auto hacc_failed = [&](std::size_t i) {
-    return !std::isnan(accuracy[i]) && checks_failed(i) && (static_cast<long>(flags[i]) & 8) != 0;
+    return !std::isnan(csv["y_gps_n"][i]) && checks_failed(i) && (static_cast<long>(flags[i]) & 8) != 0;
   };
-  EXPECT_GE(fraction(accuracy, [](double v) { return v > 1.0; }, hacc_failed), 0.8);
-  // Without the receiver's accuracy (the evaluation before it was used) the check-fail period
-  // is judged healthy.
+  ASSERT_GT(fraction(report, [](double) { return true; }, hacc_failed), 0.0);
+  EXPECT_EQ(fraction(report, [](double v) { return v >= 1.0; }, hacc_failed), 1.0);
+  // Without the report rows the check-fail period is judged healthy: the fixes themselves agree
+  // with the inertial prediction.
   testing::TemporaryDirectory other;
-  const FlightCsv blind = evaluate_log(path, other, "--set use_gps_accuracy=0 --set gps_noise_from_receiver=0");
+  const FlightCsv blind = evaluate_log(path, other, "--set use_reports=0");
   EXPECT_LT(fraction(blind["mode_id"], [](double v) { return v == 2; }, checks_failed), 0.1);
 }
 
-TEST(EvaluateUlog, OctocopterMagnetometerDisturbanceShowsInTheCompassStatusAtHighThrust) {
+// The octocopter's own currents move |B| with thrust (|B| and thrust correlate at r = -0.4):
+// the field-strength row sees it, and its healthy std (10%, PX4 tolerates some 40%) takes it
+// as the vehicle's normal, not as a compass anomaly.
+TEST(EvaluateUlog, OctocopterMagnetometerDisturbanceShowsInTheFieldStrengthNotAsACompassAnomaly) {
   for (const std::string name : {"px4_cubeorange_octo_flight_kill.ulg", "px4_cubeorange_octo_lowbatt_failsafe_kill.ulg"}) {
     REQUIRE_FLIGHTLOG(path, name);
     testing::TemporaryDirectory dir;
     const FlightCsv csv = evaluate_log(path, dir);
-    const auto& strength = csv["test_ratio_mag_strength"];
-    EXPECT_GE(fraction(strength, [](double v) { return v > 1.0; }, [&](std::size_t i) { return !std::isnan(strength[i]); }),
-              0.1) << name;
-    // Collective thrust (vehicle_thrust_setpoint, -z) at each step: the compass status comes
-    // with thrust, never near idle.
+    const auto& strength = csv["y_mag_strength"];
+    const auto read = [&](std::size_t i) { return !std::isnan(strength[i]); };
+    // Collective thrust (vehicle_thrust_setpoint, -z) at each step.
     const auto thrust = io::read_ulog(path).series("vehicle_thrust_setpoint", 0, "xyz[2]");
     ASSERT_TRUE(thrust.has_value());
     std::vector<double> at_step(csv.rows());
@@ -286,17 +285,25 @@ TEST(EvaluateUlog, OctocopterMagnetometerDisturbanceShowsInTheCompassStatusAtHig
       while (j + 1 < thrust->timestamps.size() && thrust->timestamps[j + 1] * 1e-6 <= csv["t"][i]) ++j;
       at_step[i] = -thrust->values[j];
     }
-    const auto compass = [](double v) { return v == 4; };
-    const double high = fraction(csv["mode_id"], compass, [&](std::size_t i) { return at_step[i] > 0.5; });
-    const double idle = fraction(csv["mode_id"], compass, [&](std::size_t i) { return at_step[i] < 0.3; });
-    EXPECT_GE(high, 0.05) << name;
-    EXPECT_LT(idle, 0.01) << name;
-    EXPECT_GE(fraction(csv["mode_id"], compass), 0.05) << name;
+    double high = 0.0, idle = 0.0;
+    long n_high = 0, n_idle = 0;
+    for (std::size_t i = 0; i < csv.rows(); ++i) {
+      if (!read(i)) continue;
+      if (at_step[i] > 0.5) high += strength[i], ++n_high;
+      if (at_step[i] < 0.3) idle += strength[i], ++n_idle;
+    }
+    ASSERT_GT(n_high, 0) << name;
+    ASSERT_GT(n_idle, 0) << name;
+    EXPECT_LT(high / n_high, idle / n_idle - 0.03) << name;  // |B| falls at high thrust
+    EXPECT_GE(fraction(strength, [](double v) { return std::abs(v) > 0.1; }, read), 0.05) << name;
+    EXPECT_LT(fraction(csv["mode_id"], [](double v) { return v == 4; }), 0.01) << name;
   }
-  // Not on the clean quad mission, whose field strength is steady (std 1.7% of |B|).
+  // The clean quad mission's field strength is steady (std 1.7% of |B|).
   REQUIRE_FLIGHTLOG(clean, "px4_fmuv3_quad_mission_rtl.ulg");
   testing::TemporaryDirectory dir;
   const FlightCsv csv = evaluate_log(clean, dir);
+  const auto& strength = csv["y_mag_strength"];
+  EXPECT_EQ(fraction(strength, [](double v) { return std::abs(v) > 0.1; }, [&](std::size_t i) { return !std::isnan(strength[i]); }), 0.0);
   EXPECT_EQ(fraction(csv["mode_id"], [](double v) { return v == 4; }), 0.0);
 }
 
@@ -335,6 +342,62 @@ TEST(EvaluateUlog, LogCutInTheMiddleIsEvaluatedUpToTheCut) {
   EXPECT_NEAR(t_cut, imu->back() * 1e-6, 1e-6);
   EXPECT_GT(t_cut, 5090.0);  // well past the start (5080.9 s) ...
   EXPECT_LT(t_cut, 5115.0);  // ... and before the end (5120.5 s)
+}
+
+/// The lines of a flight.csv (header included) whose time is below `before`.
+std::vector<std::string> rows_before(const std::string& csv, double before) {
+  std::istringstream in(csv);
+  std::vector<std::string> rows;
+  std::string line;
+  while (std::getline(in, line)) {
+    if (rows.empty()) {  // the header
+      rows.push_back(line);
+      continue;
+    }
+    const auto first_comma = line.find(',');
+    if (std::stod(line.substr(first_comma + 1, line.find(',', first_comma + 1) - first_comma - 1)) >= before) break;
+    rows.push_back(line);
+  }
+  return rows;
+}
+
+// Causality: a log cut at time t (its file cut at a byte, as a log ends when power is lost)
+// gives, byte for byte, every row more than 2 s before t of the whole log's evaluation. The
+// 2 s are the look-ahead allowed for samples the logger wrote late; the leading calibration
+// needs none. The whole-log calibration is not causal and fails the same check.
+TEST(EvaluateUlog, ALogCutAtAnyTimeGivesTheSameRowsBeforeTheCut) {
+  for (const std::string name : {"px4_fmuv3_quad_mission_rtl.ulg", "px4_cubeorange_octo_lowbatt_failsafe_kill.ulg",
+                                 "px4_fmuv5_quad_hops_gps_rejected.ulg"}) {
+    REQUIRE_FLIGHTLOG(path, name);
+    testing::TemporaryDirectory dir;
+    const std::string bytes = testing::read_file(path);
+    for (const std::string calibration : {"leading", "whole-log"}) {
+      const auto whole = testing::run_cli("evaluate --input '" + path + "' --out '" + dir.file("whole-" + calibration) +
+                                          "' --no-figures --set calibration=" + calibration);
+      ASSERT_EQ(whole.exit_code, 0) << whole.output;
+      const std::string whole_csv = testing::read_file(dir.file("whole-" + calibration + "/flight.csv"));
+      bool all_equal = true;
+      for (const double share : {0.5, 0.7, 0.9}) {
+        const std::string cut = dir.file("cut.ulg"), out = dir.file("cut-" + calibration);
+        testing::write_file(cut, bytes.substr(0, static_cast<std::size_t>(share * static_cast<double>(bytes.size()))));
+        const auto result = testing::run_cli("evaluate --input '" + cut + "' --out '" + out +
+                                             "' --no-figures --set calibration=" + calibration);
+        ASSERT_EQ(result.exit_code, 0) << result.output;
+        const std::string cut_csv = testing::read_file(out + "/flight.csv");
+        const double before = last_time(cut_csv) - 2.0;
+        const auto expected = rows_before(whole_csv, before), got = rows_before(cut_csv, before);
+        ASSERT_GT(expected.size(), 10u) << name << " cut at " << share;
+        if (calibration == "leading") {
+          EXPECT_EQ(got, expected) << name << " cut at " << share;
+        } else {
+          all_equal = all_equal && got == expected;
+        }
+      }
+      if (calibration == "whole-log") {
+        EXPECT_FALSE(all_equal) << name << ": the whole-log calibration looks causal";
+      }
+    }
+  }
 }
 
 TEST(EvaluateUlog, UnknownSettingAndCsvOnlyOptionsAreRefused) {

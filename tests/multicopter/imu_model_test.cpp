@@ -144,12 +144,15 @@ TEST(ImuModel, ModesDistrustTheirSensorsRows) {
   const ImuModel model;
   EXPECT_FALSE(model.observation(kHealthy).suspect.any());
   const auto& gps = model.observation(kGpsAnomaly).suspect;
-  for (int i = 0; i < ImuModel::kMeasurementDim; ++i) EXPECT_EQ(gps[i], i <= kGpsVd || i == kGpsAccuracy) << i;
-  EXPECT_EQ(model.observation(kBaroAnomaly).suspect.count(), 1);
+  for (int i = 0; i < ImuModel::kMeasurementDim; ++i)
+    EXPECT_EQ(gps[i], i <= kGpsVd || i == kGpsAccuracy || i == kGpsReport) << i;
+  EXPECT_EQ(model.observation(kBaroAnomaly).suspect.count(), 2);
   EXPECT_TRUE(model.observation(kBaroAnomaly).suspect[kBaroD]);
-  EXPECT_EQ(model.observation(kCompassAnomaly).suspect.count(), 2);
+  EXPECT_TRUE(model.observation(kBaroAnomaly).suspect[kBaroReport]);
+  EXPECT_EQ(model.observation(kCompassAnomaly).suspect.count(), 3);
   EXPECT_TRUE(model.observation(kCompassAnomaly).suspect[kHeading]);
   EXPECT_TRUE(model.observation(kCompassAnomaly).suspect[kMagStrength]);
+  EXPECT_TRUE(model.observation(kCompassAnomaly).suspect[kMagReport]);
   EXPECT_TRUE(model.observation(kHealthy).angular[kHeading]);
   EXPECT_EQ(model.observation(kHealthy).angular.count(), 1);
   // H picks p, v, p_D and psi.
@@ -164,6 +167,7 @@ TEST(ImuModel, ModesDistrustTheirSensorsRows) {
   // update can move the state through them.
   EXPECT_TRUE(model.observation(kHealthy).H.row(kMagStrength).isZero());
   EXPECT_TRUE(model.observation(kHealthy).H.row(kGpsAccuracy).isZero());
+  for (int row : {kGpsReport, kBaroReport, kMagReport}) EXPECT_TRUE(model.observation(kHealthy).H.row(row).isZero());
   const ImuModelSettings s;
   EXPECT_DOUBLE_EQ(model.observation(kHealthy).R(kMagStrength, kMagStrength), s.mag_strength_std * s.mag_strength_std);
   EXPECT_DOUBLE_EQ(model.observation(kGpsAnomaly).anomaly_variance[kGpsAccuracy], s.gps_accuracy_anomaly_variance);

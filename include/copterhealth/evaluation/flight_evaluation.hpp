@@ -60,7 +60,7 @@ struct FlightSummary {
   double mean_H = 0.0;  // the mean of H(k) over the steps
   /// Share of steps with each status recognised: [0] none, [s] status s (estimators with
   /// statuses; zeros otherwise), and the mean probability of each status.
-  std::array<double, multicopter::kHealthStatusCount + 1> recognised_share{};
+  std::array<double, multicopter::kVerdictCount> recognised_share{};
   std::array<double, multicopter::kHealthStatusCount> mean_status_probability{};
 };
 
@@ -102,7 +102,7 @@ class FlightEvaluator {
   std::optional<MetricsAccumulator> metrics_;
   long steps_ = 0;
   double H_sum_ = 0.0;
-  std::array<long, multicopter::kHealthStatusCount + 1> recognised_{};
+  std::array<long, multicopter::kVerdictCount> recognised_{};
   std::array<double, multicopter::kHealthStatusCount> probability_sum_{};
 };
 

@@ -13,8 +13,11 @@
 
 #include <array>
 #include <cstddef>
+#include <deque>
 #include <functional>
+#include <limits>
 #include <optional>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -64,13 +67,111 @@ inline constexpr std::array<TestRatioGroup, 7> kTestRatioGroups = {{
 inline constexpr int kTestRatioCount = static_cast<int>(kTestRatioGroups.size());
 using TestRatios = std::array<double, kTestRatioCount>;
 
+/// Where the numbers the evaluation takes from the log itself come from.
+enum class CalibrationSource {
+  /// Causal: each step uses only the data up to its time. The input noises are estimated from
+  /// the IMU samples of the log's first calibration_window seconds as they arrive, then frozen;
+  /// the median IMU step from the intervals before the first step; B_ref from the first
+  /// readings as they arrive.
+  leading,
+  /// The whole log, the fault included: the input noises and the median step of every IMU
+  /// sample (not causal; kept for comparison).
+  whole_log,
+};
+
+/// The report checks of one sensor (docs/real-flights.md, "Report evidence"; our choices).
+struct ReportChecks {
+  /// Readings that stop: none for longer than max(timeout_min, timeout_intervals x the sensor's
+  /// nominal interval, the median of its first nominal_intervals intervals).
+  double timeout_min = 1.0;  // [s]
+  double timeout_intervals = 4.0;
+  int nominal_intervals = 10;
+  /// Readings that repeat: at least stuck_readings identical readings in a row, spanning at
+  /// least stuck_min_s.
+  int stuck_readings = 5;
+  double stuck_min_s = 1.0;  // [s]
+};
+
+/// The GPS receiver's own checks beyond the autopilot's requirements (RecordedFlight::
+/// GpsRequirements): ours, as the autopilots set none in flight.
+struct ReceiverChecks {
+  double jamming_indicator = 80.0;  // fails above (0-255; the shared clean logs stay <= 9)
+  double jamming_state = 2.0;       // fails at or above (2 warning, 3 critical)
+  /// noise_per_ms fails above this factor times its median over the first noise_reports reports.
+  double noise_factor = 2.0;
+  int noise_reports = 10;
+};
+
+/// The flight envelope the log model holds in (docs/real-flights.md, "Out of envelope").
+struct EnvelopeLimits {
+  /// Tilt beyond this for tilt_time: PX4's failure detector (FD_FAIL_R, FD_FAIL_P 60 deg;
+  /// FD_FAIL_R_TTRI, FD_FAIL_P_TTRI 0.3 s), read from the log's parameters where present.
+  double max_tilt_deg = 60.0;
+  bool tilt_from_log = true;  // the log's FD_FAIL_R / FD_FAIL_P (the smaller) when logged
+  double tilt_time = 0.3;     // [s]
+  /// Free fall: |specific force| below this for free_fall_time (PX4's land detector,
+  /// LNDMC_FFALL_THR 2 m/s^2, LNDMC_FFALL_TTRI 0.3 s).
+  double free_fall = 2.0;       // [m/s^2]
+  double free_fall_time = 0.3;  // [s]
+  /// Impact: the mean |specific force| of the IMU samples of the last impact_window above this
+  /// (ours: 5 g over 50 ms; single samples of a vibrating airframe reach 4-11 g in the shared
+  /// logs, their 50 ms means stay below 4 g in flight).
+  double impact = 5.0 * 9.80665;  // [m/s^2]
+  double impact_window = 0.05;    // [s]
+  /// Motors killed by the autopilot (kill switch, termination) count as out of envelope.
+  bool motors_killed = true;
+  /// The verdict lasts until this long after the last sample outside the envelope (ours).
+  double hold = 2.0;  // [s]
+};
+
+/// Watches the envelope: the tilt (the autopilot's attitude when a sample is at most 0.5 s old,
+/// else the estimate's) and the IMU's specific force.
+class EnvelopeMonitor {
+ public:
+  explicit EnvelopeMonitor(const EnvelopeLimits& limits) : limits_(&limits) {}
+  /// One IMU sample at t with the roll and pitch of that time and whether the motors are
+  /// killed; true while out of envelope.
+  bool step(double t, const Vector3& specific_force, double roll, double pitch, bool motors_killed);
+
+ private:
+  const EnvelopeLimits* limits_;
+  std::deque<std::pair<double, double>> recent_force_;  // (t, |f|) of the last impact_window
+  double recent_force_sum_ = 0.0;
+  double tilted_since_ = multicopter::kNaN, falling_since_ = multicopter::kNaN;
+  double last_outside_ = -std::numeric_limits<double>::infinity();
+};
+
+/// The observation policy of a log evaluation: inflate, so that a suspect row keeps
+/// contributing at R + V (navigating through a fault; the other policies drop it from the update).
+inline constexpr hybrid::ObservationPolicy kLogPolicy = hybrid::ObservationPolicy::inflate;
+
 struct LogEvaluationSettings {
   multicopter::ImuModelSettings model;     // nominal_dt is replaced by the log's median IMU step
   /// accel_noise and gyro_noise from the log: the largest per-axis standard deviation of the
   /// logged samples' sample-to-sample changes / sqrt 2 (vibration included), floored by the
   /// model settings' values. Off when the user sets either noise.
   bool input_noise_from_log = true;
-  hybrid::ImmOptions imm = hybrid::modified_imm_options();
+  CalibrationSource calibration = CalibrationSource::leading;
+  /// [s] The leading calibration's window, from the log's first IMU sample: the input noises
+  /// are estimated over it and then stay fixed.
+  double calibration_window = 10.0;
+  /// The fewest IMU intervals the leading calibration estimates from: the evaluation starts no
+  /// earlier than this many intervals into the log, and the input noises stay at the model
+  /// settings' values until as many intervals have been seen.
+  int calibration_intervals = 10;
+  hybrid::ImmOptions imm = hybrid::modified_imm_options(kLogPolicy);
+  /// V of each state row (GPS, barometer, heading) from the data: the larger of its setting and
+  /// the row's excess innovation power r^2 - S against the fused prediction, averaged over its
+  /// readings with exponential forgetting of time constant anomaly_variance_time. Off: V is
+  /// the setting.
+  bool estimate_anomaly_variance = true;
+  double anomaly_variance_time = 2.0;  // [s]
+  /// A recognised anomaly status holds, while the IMM falls back to healthy or none, as long as
+  /// its sensor's evidence over the last hold_window seconds supports it: a mean normalised
+  /// innovation squared r^2 / S of its readings there of at least hold_ratio (healthy readings
+  /// average 1: a windowed chi-square test), or a report on its report row. 0: no hold.
+  double hold_ratio = 3.0;
+  double hold_window = 1.0;  // [s]
   /// [choice] eps = 2 m around the setpoint (the reference, docs/real-flights.md).
   health::HealthSet health_set{health::Region::ball, 2.0, health::CentreSource::setpoint};
   double window = 5.0;                     // [s] interval health window
@@ -92,10 +193,20 @@ struct LogEvaluationSettings {
   /// max(nominal, eph) horizontally, max(nominal, epv) vertically, max(nominal, sacc) for the
   /// velocity. Off: always the nominal std (the model settings).
   bool gps_noise_from_receiver = true;
-  bool use_gps_accuracy = true;
+  /// The receiver-accuracy row (ln(eph / eph_nominal)); off by default: every good fix there
+  /// speaks for healthy, which hid GPS anomalies, and the GPS report row now holds the receiver
+  /// to the autopilot's requirements (eph among them) instead.
+  bool use_gps_accuracy = false;
   /// B_ref of the field-strength row: the mean |B| of the first this many magnetometer
   /// readings from the start of the evaluation.
   int mag_reference_samples = 5;
+  /// The report rows (gps_report, baro_report, mag_report); off: never filled.
+  bool use_reports = true;
+  ReportChecks reports;
+  ReceiverChecks receiver;
+  /// The out-of-envelope verdict (mode_id S + 1); off: never given.
+  bool use_envelope = true;
+  EnvelopeLimits envelope;
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -103,12 +214,17 @@ struct LogEvaluationSettings {
 
 struct LogCalibration {
   multicopter::ImuModelSettings model;  // the settings' model with the log's step and input noises
+  EnvelopeLimits envelope;              // the settings' limits with the log's tilt limit
   double declination = 0.0;             // [rad], the log's or the settings' override
-  std::size_t first_imu = 0;            // the first IMU sample evaluated: at or after the first GPS fix
+  /// The first IMU sample evaluated: at or after the first GPS fix, and (leading calibration)
+  /// at least calibration_intervals samples into the log.
+  std::size_t first_imu = 0;
   multicopter::ImuModel::State x0;      // the initial state and its covariance
   multicopter::ImuModel::StateCovariance P0;
   double baro_offset = 0.0;             // baro_D = baro_offset - barometric altitude [m]
-  double mag_reference = 0.0;           // B_ref of the field-strength row [gauss]
+  /// B_ref of the field-strength row [gauss]: the mean |B| of the first mag_reference_samples
+  /// readings from the start (the leading calibration builds the same mean reading by reading).
+  double mag_reference = 0.0;
   std::vector<std::string> notes;       // the flight's notes and what the calibration chose
 };
 
@@ -117,7 +233,20 @@ struct LogCalibration {
 LogCalibration calibrate(const RecordedFlight& flight, const LogEvaluationSettings& settings);
 
 /// Per axis (accelerometer x y z, gyroscope x y z) the standard deviation of successive
-/// differences / sqrt 2: the white part of the logged input samples.
+/// differences / sqrt 2 of the samples added so far: the white part of the logged input samples.
+class InputNoiseEstimate {
+ public:
+  void add(const RecordedFlight::Imu& sample);
+  long intervals() const { return intervals_; }
+  Vector<6> value() const;  // zero with fewer than two intervals
+
+ private:
+  std::optional<RecordedFlight::Imu> previous_;
+  Vector<6> sum_ = Vector<6>::Zero(), sum2_ = Vector<6>::Zero();
+  long intervals_ = 0;
+};
+
+/// InputNoiseEstimate over every sample of `imu`.
 Vector<6> input_sample_noise(const std::vector<RecordedFlight::Imu>& imu);
 
 /// Median of successive differences of the IMU times (0 with fewer than two samples).
@@ -132,27 +261,72 @@ struct LogReadings {
   multicopter::ImuInput u;                    // the IMU sample, dt since the previous step
   multicopter::ImuModel::Measurement y;       // the readings (NaN: none this step)
   const RecordedFlight::Gps* gps = nullptr;   // the fix behind the GPS rows, when fresh
+  double accel_noise = 0.0, gyro_noise = 0.0;  // the input noises of this step's Q
+  /// The autopilot's roll and pitch at the step (NaN: no sample at most 0.5 s old).
+  double autopilot_roll = multicopter::kNaN, autopilot_pitch = multicopter::kNaN;
+  bool motors_killed = false;  // the autopilot's latest word
 };
 
 /// A time-sorted series walked forward: `advance(t)` moves past every sample at or before t
-/// and says whether a new one was passed; `latest()` is the last sample passed.
+/// and returns how many it passed (the last ones of `passed()`); `latest()` is the last sample
+/// passed.
 template <class Sample>
 class SeriesCursor {
  public:
   explicit SeriesCursor(const std::vector<Sample>& samples) : samples_(&samples) {}
-  bool advance(double t) {
-    bool fresh = false;
-    while (next_ < samples_->size() && (*samples_)[next_].t <= t) {
-      ++next_;
-      fresh = true;
-    }
-    return fresh;
+  std::size_t advance(double t) {
+    const std::size_t before = next_;
+    while (next_ < samples_->size() && (*samples_)[next_].t <= t) ++next_;
+    return next_ - before;
   }
   const Sample* latest() const { return next_ == 0 ? nullptr : &(*samples_)[next_ - 1]; }
+  /// The `count` samples passed last, oldest first.
+  std::span<const Sample> passed(std::size_t count) const {
+    return std::span<const Sample>(samples_->data() + (next_ - count), count);
+  }
 
  private:
   const std::vector<Sample>* samples_;
   std::size_t next_ = 0;
+};
+
+/// The report checks of one sensor's readings: readings that stop and readings that repeat.
+class ReportMonitor {
+ public:
+  explicit ReportMonitor(const ReportChecks& checks) : checks_(&checks) {}
+  /// A reading at t, identical to the previous one or not.
+  void reading(double t, bool identical);
+  /// What the readings up to step time t show: a severity >= 1 (1 + ln of how far a check is
+  /// exceeded), NaN when nothing. A stopped sensor is reported once per nominal interval.
+  double severity(double t, bool reading_this_step);
+  /// Whether the last readings are stuck (the repeat check fails): they carry no measurement.
+  bool stuck() const {
+    return identical_run_ >= checks_->stuck_readings && last_t_ - run_start_t_ >= checks_->stuck_min_s;
+  }
+
+ private:
+  const ReportChecks* checks_;
+  double last_t_ = multicopter::kNaN;
+  std::vector<double> first_intervals_;
+  double nominal_interval_ = multicopter::kNaN;
+  int identical_run_ = 1;
+  double run_start_t_ = 0.0;
+  double last_stale_report_t_ = -std::numeric_limits<double>::infinity();
+};
+
+/// The receiver's checks of one report: the autopilot's requirements and ours. A severity
+/// >= 1 (1 + ln of the largest ratio of a value to its limit), NaN when every check passes.
+class ReceiverMonitor {
+ public:
+  ReceiverMonitor(const RecordedFlight::GpsRequirements& requirements, const ReceiverChecks& checks)
+      : requirements_(&requirements), checks_(&checks) {}
+  double severity(const RecordedFlight::GpsReceiver& report);
+
+ private:
+  const RecordedFlight::GpsRequirements* requirements_;
+  const ReceiverChecks* checks_;
+  std::vector<double> first_noise_;
+  double noise_reference_ = multicopter::kNaN;
 };
 
 class LogStepAssembler {
@@ -164,8 +338,15 @@ class LogStepAssembler {
   bool next(const multicopter::ImuModel::State& estimate, LogReadings& out);
   /// The time of the last step (the start's IMU sample before the first).
   double last_time() const { return t_previous_; }
+  /// B_ref of the field-strength row so far (0 before the first magnetometer reading).
+  double mag_reference() const;
 
  private:
+  /// Passes the readings the cursors just passed to the report monitors.
+  void note_readings(std::size_t gps, std::size_t baro, std::size_t magnetometer);
+  /// The input noises for the step after the IMU samples seen so far.
+  void input_noises(double& accel, double& gyro) const;
+
   const RecordedFlight& flight_;
   const LogCalibration& calibration_;
   const LogEvaluationSettings& settings_;
@@ -175,6 +356,14 @@ class LogStepAssembler {
   SeriesCursor<RecordedFlight::Scalar> baro_;
   SeriesCursor<RecordedFlight::Triple> magnetometer_;
   SeriesCursor<RecordedFlight::Triple> attitude_;
+  SeriesCursor<RecordedFlight::GpsReceiver> receiver_;
+  SeriesCursor<RecordedFlight::Scalar> motors_killed_;
+  ReportMonitor gps_report_, baro_report_, mag_report_;
+  ReceiverMonitor receiver_report_;
+  InputNoiseEstimate input_noise_;  // leading calibration: the window's samples so far
+  double noise_window_end_;
+  double mag_sum_ = 0.0;            // leading calibration: B_ref's readings so far
+  int mag_count_ = 0;
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -222,8 +411,19 @@ class LogFilter {
 
  private:
   const LogEvaluationSettings& settings_;
+  /// Whether `status`'s sensor still shows its anomaly at t (the hold of a recognised status).
+  bool evidence_holds(int status, double t) const;
+
   hybrid::Imm<multicopter::ImuModel> imm_;
   std::array<double, multicopter::imu::kMeasurementDim> row_gate_{};
+  /// Per row: the excess innovation power (forgetting average of r^2 - S) and the time of its
+  /// last reading.
+  std::array<double, multicopter::imu::kMeasurementDim> excess_{};
+  std::array<double, multicopter::imu::kMeasurementDim> last_reading_t_{};
+  /// Per status (index status - 1): (t, r^2 / S) of the readings of the rows it suspects, over
+  /// the last hold_window.
+  std::array<std::deque<std::pair<double, double>>, multicopter::kHealthStatusCount> nis_window_;
+  int held_ = 0;  // the status reported at the previous step
   TestRatios ratios_{};
   health::PositionMixture mixture_;
   multicopter::StatusEstimate statuses_;
@@ -256,7 +456,7 @@ struct LogSummary {
   double t_start = 0.0, t_end = 0.0;
   double nominal_dt = 0.0;
   double accel_noise = 0.0, gyro_noise = 0.0;        // the input noises used
-  std::array<double, multicopter::kHealthStatusCount + 1> time_fraction_recognised{};  // none, then 1..S
+  std::array<double, multicopter::kVerdictCount> time_fraction_recognised{};  // none, 1..S, out of envelope
   std::array<double, multicopter::kHealthStatusCount> mean_mu{};
   double mean_H = 0.0;
   double mag_reference = 0.0;                         // B_ref of the field-strength row [gauss]

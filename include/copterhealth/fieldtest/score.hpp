@@ -15,11 +15,14 @@
 namespace copterhealth::fieldtest {
 
 inline constexpr int kStatusCount = multicopter::kHealthStatusCount;
+/// The mode_ids a trace may carry: 0 .. S + 1 (S + 1: out of envelope, neither healthy nor an
+/// alarm: a tumbling vehicle blames no sensor).
+inline constexpr int kVerdictCount = multicopter::kVerdictCount;
 
 /// A detector's output, row by row (a flight.csv: t, mode_id, mu_1..mu_S, optionally est_p*).
 struct DetectorTrace {
   std::vector<double> t;                                 // seconds since boot, increasing
-  std::vector<int> mode_id;                              // 1 healthy, 2.. a sensor, 0 no status
+  std::vector<int> mode_id;  // 1 healthy, 2..S a sensor, 0 no status, S + 1 out of envelope
   std::vector<std::array<double, kStatusCount>> mu;      // status probabilities
   std::vector<Vector3> position;                         // est_px..est_pz; empty when not given
 };
@@ -43,8 +46,9 @@ struct FaultScore {
   double expected_share = 0.0;    // share of the window's time in the expected status
 };
 
-/// Seconds spent with true status i (rows) and reported mode_id j (columns 0..S) while airborne.
-using Confusion = std::array<std::array<double, kStatusCount + 1>, kStatusCount>;
+/// Seconds spent with true status i (rows) and reported mode_id j (columns 0..S + 1) while
+/// airborne.
+using Confusion = std::array<std::array<double, kVerdictCount>, kStatusCount>;
 
 struct CaseScore {
   std::string name;

@@ -18,8 +18,9 @@ namespace copterhealth::multicopter {
 /// The sensors whose anomalies the statuses describe.
 enum class Sensor { gps, barometer, compass };
 
-/// The discrete states q1..qS, numbered from 1 as in the paper (1: healthy).
-enum class HealthStatus : int { healthy = 1, gps = 2, barometer = 3, compass = 4 };
+/// The discrete states q1..qS, numbered from 1 as in the paper (1: healthy), and the verdict
+/// beyond them: out of envelope (no estimator mode; kOutOfEnvelope below).
+enum class HealthStatus : int { healthy = 1, gps = 2, barometer = 3, compass = 4, out_of_envelope = 5 };
 
 namespace detail {
 inline constexpr std::array<StateIndex, 2> kGpsRows = {kPx, kPy};
@@ -58,11 +59,26 @@ inline constexpr std::array<StatusInfo, 4> kStatusTable = {{
 inline constexpr int kHealthStatusCount = static_cast<int>(kStatusTable.size());
 inline constexpr int kSensorCount = kHealthStatusCount - 1;
 
+/// A verdict beyond the statuses: the vehicle is outside the envelope the models hold in
+/// (tumbling, falling freely, hitting the ground), where no sensor is to blame. It has no mode
+/// and no mu column; flight.csv's mode_id carries it as S + 1.
+inline constexpr StatusInfo kOutOfEnvelopeInfo = {
+    HealthStatus::out_of_envelope, "envelope", "out of envelope", "#000000", std::nullopt, {}, false, 0.0};
+inline constexpr int kOutOfEnvelope = static_cast<int>(kStatusTable.size()) + 1;
+static_assert(static_cast<int>(HealthStatus::out_of_envelope) == kOutOfEnvelope);
+
+/// The verdicts a mode_id can carry: 0 none, 1..S the statuses, S + 1 out of envelope.
+inline constexpr int kVerdictCount = kOutOfEnvelope + 1;
+
 /// The entry of a status (1-based, as HealthStatus).
 constexpr const StatusInfo& status_info(HealthStatus status) {
   return kStatusTable[static_cast<std::size_t>(static_cast<int>(status) - 1)];
 }
 constexpr const StatusInfo& status_info(int status) { return kStatusTable[static_cast<std::size_t>(status - 1)]; }
+/// The entry of a verdict 1..S + 1.
+constexpr const StatusInfo& verdict_info(int verdict) {
+  return verdict == kOutOfEnvelope ? kOutOfEnvelopeInfo : status_info(verdict);
+}
 
 /// The 0-based index of a sensor among the sensors (the order of kStatusTable).
 constexpr int sensor_index(Sensor sensor) {
@@ -102,7 +118,8 @@ inline constexpr std::size_t kMaxSensorRows = [] {
 
 /// An estimator's verdict on the health status: the probability of each status (q1..qS, in
 /// table order; with the stuck branch a status's two modes count together) and the status
-/// recognised (Table 2 step 3.3: 1..S, or 0 when no status reaches mu_T).
+/// recognised (Table 2 step 3.3: 1..S, or 0 when no status reaches mu_T; a log evaluation may
+/// say kOutOfEnvelope).
 struct StatusEstimate {
   Vector<kHealthStatusCount> probabilities = Vector<kHealthStatusCount>::Zero();
   int recognised = 0;

@@ -21,6 +21,12 @@
 //       mag_strength = |B| / B_ref - 1, the relative change of the field's magnitude from a
 //       reference (the evaluation's: the first reading); gps_accuracy = ln(eph / eph_nominal),
 //       the receiver's own reported horizontal accuracy against a nominal one.
+//   y also has one report row per sensor (gps_report, baro_report, mag_report), zero H rows
+//       too: evidence from how the sensor reports rather than what it measures (a receiver that
+//       fails its requirements, readings that stop or repeat exactly). The evaluation fills
+//       such a row only when there is something to report, with a severity >= 1
+//       (docs/real-flights.md, "Report evidence"); a healthy sensor leaves it empty, so that
+//       its absence is no evidence either way.
 //
 // Modes: one per health status (health_status.hpp), mode = status - 1: healthy, GPS anomaly (the
 // six GPS rows and the accuracy row suspect), baro anomaly (the baro row), compass anomaly
@@ -46,11 +52,12 @@ namespace copterhealth::multicopter {
 
 namespace imu {
 inline constexpr int kStateDim = 12;
-inline constexpr int kMeasurementDim = 10;
+inline constexpr int kMeasurementDim = 13;
 inline constexpr int kModeCount = kHealthStatusCount;  // one mode per status, in table order
 enum StateIndex : int { kPn = 0, kPe, kPd, kVn, kVe, kVd, kRoll, kPitch, kYaw, kBx, kBy, kBz };
 enum MeasurementIndex : int {
-  kGpsN = 0, kGpsE, kGpsD, kGpsVn, kGpsVe, kGpsVd, kBaroD, kHeading, kMagStrength, kGpsAccuracy
+  kGpsN = 0, kGpsE, kGpsD, kGpsVn, kGpsVe, kGpsVd, kBaroD, kHeading, kMagStrength, kGpsAccuracy,
+  kGpsReport, kBaroReport, kMagReport
 };
 /// The modes of the paper's statuses, by name (mode = status - 1).
 enum Mode : int {
@@ -89,12 +96,20 @@ struct ImuModelSettings {
   double baro_anomaly_variance = 25.0;          // [m^2]
   double compass_anomaly_variance = 1.0;        // [rad^2]
   // Magnetic field strength row: y = |B| / B_ref - 1 (dimensionless).
-  double mag_strength_std = 0.03;               // healthy std of the relative change
-  double mag_strength_anomaly_variance = 0.04;  // V of the compass anomaly on that row ((20%)^2)
+  /// Healthy std of the relative change: 10%. A vehicle's own currents move |B| in flight (the
+  /// shared octocopter log: 19% at the 95th percentile at high thrust), and PX4 tolerates
+  /// 0.2 gauss from the expected field (EKF2_MAG_CHK_STR), some 40%.
+  double mag_strength_std = 0.1;
+  double mag_strength_anomaly_variance = 0.25;  // V of the compass anomaly on that row ((50%)^2)
   // Receiver accuracy row: y = ln(eph / gps_eph_nominal).
   double gps_eph_nominal = 0.7;                 // [m] the eph of a good fix
   double gps_accuracy_log_std = 0.36;           // healthy std of ln(eph / gps_eph_nominal)
   double gps_accuracy_anomaly_variance = 4.0;   // V of the GPS anomaly on that row
+  // Report rows (y = severity >= 1 when a sensor fails a report check, else no reading): one
+  // report of severity 1 is sqrt(s^2 / (s^2 + V)) exp((1/s^2 - 1/(s^2 + V)) / 2) = 330 times more
+  // likely in the sensor's anomaly status than in healthy with these values.
+  double report_std = 0.25;                     // healthy std of a report row
+  double report_anomaly_variance = 4.0;         // V of the sensor's anomaly on its report row
   // Mode switching as rates [1/s] (turned into a per-step matrix for the step length).
   double anomaly_onset_rate = 0.01;    // healthy -> each anomaly status
   double anomaly_recovery_rate = 0.5;  // anomaly -> healthy
@@ -141,6 +156,12 @@ class ImuModel {
   /// R of the GPS rows in every mode from the receiver's reported accuracy (standard
   /// deviations; NaN: none): max(nominal, reported) per row. The nominal stds are the settings'.
   void set_gps_accuracy(double eph, double epv, double sacc);
+  /// V of `row` in every mode that suspects it (the anomaly variance the inflate and discard
+  /// policies add), until set again.
+  void set_anomaly_variance(int row, double variance);
+  /// The input noises (settings accel_noise, gyro_noise) that Q is made of from the next
+  /// set_step_length() on.
+  void set_input_noise(double accel_noise, double gyro_noise);
   /// Q for a step of length dt, without changing the model.
   StateCovariance process_noise_for(double dt) const;
   /// sqrt of diag R of the healthy mode (the nominal measurement standard deviations).

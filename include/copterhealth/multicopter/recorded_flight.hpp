@@ -36,6 +36,29 @@ struct RecordedFlight {
     double epv;
     double sacc = kNaN;
   };
+  /// What the GPS receiver reports about its own solution: one entry per receiver message, with
+  /// or without a fix (gps holds the 3D fixes only). NaN where the log has no such field.
+  struct GpsReceiver {
+    double t;
+    double satellites = kNaN;         // satellites used
+    double fix_type = kNaN;           // 0-1 no fix, 2 2D, 3 3D, 4 and up DGPS/RTK
+    double eph = kNaN, epv = kNaN;    // [m] position accuracy (standard deviations)
+    double sacc = kNaN;               // [m/s] speed accuracy
+    double pdop = kNaN;               // position dilution of precision
+    double jamming_indicator = kNaN;  // 0 (none) - 255 (strong CW jamming), u-blox scale
+    double jamming_state = kNaN;      // 0 unknown, 1 ok, 2 warning, 3 critical
+    double noise_per_ms = kNaN;       // the receiver's noise level (units of the receiver)
+  };
+  /// The receiver's requirements a fix must meet (PX4's EKF2_REQ_*; their PX4 defaults unless
+  /// the log's parameters say otherwise; `source` says which).
+  struct GpsRequirements {
+    double satellites = 6;  // EKF2_REQ_NSATS
+    double eph = 3.0;       // EKF2_REQ_EPH [m]
+    double epv = 5.0;       // EKF2_REQ_EPV [m]
+    double sacc = 0.5;      // EKF2_REQ_SACC [m/s]
+    double pdop = 2.5;      // EKF2_REQ_PDOP
+    std::string source = "PX4 defaults";
+  };
   struct Scalar { double t; double value; };
   struct Triple { double t; Vector3 value; };  // NaN components allowed where stated
   struct AutopilotStatus {                     // the autopilot's own innovation checks
@@ -47,25 +70,35 @@ struct RecordedFlight {
   std::string name;
   std::vector<Imu> imu;                  // required
   std::vector<Gps> gps;                  // required
+  std::vector<GpsReceiver> gps_receiver;  // every receiver message (empty: the log has none)
+  GpsRequirements gps_requirements;
   std::vector<Scalar> baro_altitude;     // required: barometric altitude, up [m], any offset
   std::vector<Triple> magnetometer;      // required: body-frame field [gauss]
   std::vector<Triple> attitude;          // roll, pitch, yaw [rad] of the autopilot (initialisation)
   std::vector<Triple> setpoint;          // position setpoints in the same NED frame; NaN per axis
   std::vector<Triple> autopilot_position;  // the autopilot's position estimate, same frame
   std::vector<AutopilotStatus> autopilot_status;
+  /// 1 while the autopilot holds the motors killed (PX4 actuator_armed lockdown or
+  /// manual_lockdown: the kill switch, flight termination), else 0; empty when not logged.
+  std::vector<Scalar> motors_killed;
   double declination = 0.0;              // magnetic declination [rad], east positive
+  /// The autopilot's failure-detector tilt limit [deg] (PX4: the smaller of FD_FAIL_R and
+  /// FD_FAIL_P); NaN when the log has none.
+  double failure_tilt_deg = kNaN;
   std::vector<std::string> notes;        // what the reader chose (topics, origin, declination)
 
   /// Puts every series in time order (sort_by_time). The log readers call it last.
   void sort_by_time() {
     multicopter::sort_by_time(imu);
     multicopter::sort_by_time(gps);
+    multicopter::sort_by_time(gps_receiver);
     multicopter::sort_by_time(baro_altitude);
     multicopter::sort_by_time(magnetometer);
     multicopter::sort_by_time(attitude);
     multicopter::sort_by_time(setpoint);
     multicopter::sort_by_time(autopilot_position);
     multicopter::sort_by_time(autopilot_status);
+    multicopter::sort_by_time(motors_killed);
   }
 };
 
