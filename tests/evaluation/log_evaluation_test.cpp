@@ -3,7 +3,12 @@
 // faults written into the readings. The real logs are tested in tests/io/px4_flight_test.cpp.
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+
+#include <algorithm>
 #include <cmath>
+#include <numbers>
+#include <vector>
 
 #include "copterhealth/core/error.hpp"
 #include "copterhealth/core/random.hpp"
@@ -23,6 +28,10 @@ const Vector3 kField(0.21, 0.0, 0.42);    // body field at zero attitude [gauss]
 struct Faults {
   double gps_offset = 0.0;  // added to the GPS north position in [fault_start, fault_end) [m]
   double baro_offset = 0.0;  // added to the barometric altitude in the same window [m]
+  double gps_noise = 0.0;    // std of white noise added to the GPS positions there [m]
+  double satellites = 12;    // the receiver's satellites used there
+  bool gps_dropout = false, baro_stuck = false;
+  double heading_noise = 0.0;  // [rad] the magnetometer turned about z by white noise there
   double fault_start = 20.0, fault_end = 30.0;
 };
 
@@ -38,16 +47,25 @@ RecordedFlight hover_flight(const Faults& faults = {}, double duration = 40.0) {
     const double t = 100.0 + i * 0.01;  // a log's clock does not start at 0
     const Vector3 force = Vector3(0.0, 0.0, -kG) + noise(0.05);
     flight.imu.push_back({t, force, noise(0.002)});
-    if (i % 20 == 10) {
+    const bool fault = in_fault(t - 100.0);
+    if (i % 20 == 10 && !(fault && faults.gps_dropout)) {
       const Vector3 position = kHover + noise(0.3);
       RecordedFlight::Gps fix{t, position, noise(0.05), true, 0.6, 0.9, 0.2};
-      if (in_fault(t - 100.0)) fix.position[0] += faults.gps_offset;
+      if (fault) fix.position += Vector3(faults.gps_offset, 0.0, 0.0) + noise(faults.gps_noise);
       flight.gps.push_back(fix);
+      RecordedFlight::GpsReceiver report{t};
+      report.satellites = fault ? faults.satellites : 12;
+      report.fix_type = 3;
+      report.eph = 0.6;
+      report.epv = 0.9;
+      flight.gps_receiver.push_back(report);
     }
     if (i % 5 == 0) {
-      const double baro = -kHover[2] + 0.3 * random.normal() + (in_fault(t - 100.0) ? faults.baro_offset : 0.0);
+      double baro = -kHover[2] + 0.3 * random.normal() + (fault ? faults.baro_offset : 0.0);
+      if (fault && faults.baro_stuck) baro = flight.baro_altitude.back().value;
       flight.baro_altitude.push_back({t, baro});
-      flight.magnetometer.push_back({t, kField + noise(0.003)});
+      const double turn = fault ? faults.heading_noise * random.normal() : 0.0;
+      flight.magnetometer.push_back({t, Eigen::AngleAxisd(turn, Vector3::UnitZ()) * kField + noise(0.003)});
     }
     if (i % 2 == 0) flight.attitude.push_back({t, Vector3::Zero()});
     if (i % 50 == 0) {
@@ -197,6 +215,136 @@ TEST(LogEvaluation, AGpsJumpIsAGpsAnomalyAndItsTestRatioPassesTheGate) {
   EXPECT_GT(share_recognised(run, 1, 35.0, 40.0), 0.9);
   EXPECT_GT(run.evaluation.summary.max_test_ratio[0], 1.0);  // gps_pos
   EXPECT_LT(run.evaluation.summary.max_test_ratio[3], 1.0);  // baro
+}
+
+// --- report evidence, verdicts and the envelope, by hand ----------------------------------
+
+TEST(ReportMonitor, ReadingsThatStopOrRepeatAreReportedWithTheirSeverity) {
+  const ReportChecks checks;  // timeout max(1 s, 4 intervals), stuck: 5 readings over 1 s
+  ReportMonitor monitor(checks);
+  double t = 0.0;
+  for (int k = 0; k < 20; ++k, t += 0.1) {
+    monitor.reading(t, false);
+    EXPECT_TRUE(std::isnan(monitor.severity(t, true)));
+  }
+  // Last reading at 1.9 s; nominal interval 0.1 s, timeout 1 s: silent until 2.9 s, then one
+  // report per 0.1 s of severity 1 + ln(age / 1 s).
+  EXPECT_TRUE(std::isnan(monitor.severity(2.85, false)));
+  EXPECT_NEAR(monitor.severity(3.4, false), 1.0 + std::log(1.5), 1e-12);
+  EXPECT_TRUE(std::isnan(monitor.severity(3.45, false)));  // 0.05 s after the last report
+  EXPECT_NEAR(monitor.severity(3.5, false), 1.0 + std::log(1.6), 1e-12);
+  // Identical readings from 4 s at 10 Hz: stuck once they number 5 and span 1 s (at 5.0 s).
+  for (t = 4.0; t < 4.95; t += 0.1) {
+    monitor.reading(t, t > 4.05);
+    EXPECT_FALSE(monitor.stuck()) << t;
+    EXPECT_TRUE(std::isnan(monitor.severity(t, true))) << t;
+  }
+  monitor.reading(5.0, true);
+  EXPECT_TRUE(monitor.stuck());
+  EXPECT_NEAR(monitor.severity(5.0, true), 1.0 + std::log(11.0 / 5.0), 1e-12);  // 11 in a row
+  monitor.reading(5.1, false);
+  EXPECT_FALSE(monitor.stuck());
+}
+
+TEST(ReceiverMonitor, EveryCheckFailsAboveItsLimitWithTheLargestRatio) {
+  const RecordedFlight::GpsRequirements required;  // 6 satellites, eph 3 m, epv 5 m, 0.5 m/s, PDOP 2.5
+  const ReceiverChecks checks;
+  ReceiverMonitor monitor(required, checks);
+  RecordedFlight::GpsReceiver good{0.0, 12, 3, 0.6, 0.9, 0.2, 1.5, 4, 1, 100};
+  for (int k = 0; k < checks.noise_reports; ++k) EXPECT_TRUE(std::isnan(monitor.severity(good)));
+  auto with = [&](auto change) {
+    RecordedFlight::GpsReceiver r = good;
+    change(r);
+    return monitor.severity(r);
+  };
+  EXPECT_NEAR(with([](auto& r) { r.satellites = 5; }), 1.0 + std::log(6.0 / 5.0), 1e-12);
+  EXPECT_NEAR(with([](auto& r) { r.satellites = 0; }), 1.0 + std::log(12.0), 1e-12);
+  EXPECT_DOUBLE_EQ(with([](auto& r) { r.fix_type = 2; }), 2.0);
+  EXPECT_NEAR(with([](auto& r) { r.eph = 6.0; }), 1.0 + std::log(2.0), 1e-12);
+  EXPECT_NEAR(with([](auto& r) { r.eph = 6.0, r.epv = 20.0; }), 1.0 + std::log(4.0), 1e-12);
+  EXPECT_NEAR(with([](auto& r) { r.jamming_indicator = 160; }), 1.0 + std::log(2.0), 1e-12);
+  EXPECT_DOUBLE_EQ(with([](auto& r) { r.jamming_state = 3; }), 2.0);
+  // noise_per_ms against twice the median of the first 10 reports (100).
+  EXPECT_NEAR(with([](auto& r) { r.noise_per_ms = 250; }), 1.0 + std::log(1.25), 1e-12);
+  EXPECT_TRUE(std::isnan(with([](auto& r) { r.noise_per_ms = 199; })));
+  EXPECT_TRUE(std::isnan(with([](auto& r) { r.eph = 3.0; })));  // at the limit passes
+}
+
+TEST(EnvelopeMonitor, TiltFreeFallImpactAndKilledMotorsHoldForTheirTimes) {
+  const EnvelopeLimits limits;  // 60 deg for 0.3 s, < 2 m/s^2 for 0.3 s, 5 g over 50 ms, hold 2 s
+  const Vector3 hover(0, 0, -9.80665);
+  const double tilted = 61.0 * std::numbers::pi / 180.0;
+  EnvelopeMonitor tilt(limits);
+  EXPECT_FALSE(tilt.step(0.0, hover, tilted, 0.0, false));
+  EXPECT_FALSE(tilt.step(0.29, hover, 0.0, tilted, false));
+  EXPECT_TRUE(tilt.step(0.30, hover, 0.0, tilted, false));
+  EXPECT_TRUE(tilt.step(2.30, hover, 0.0, 0.0, false));  // held 2 s after the last tilt
+  EXPECT_FALSE(tilt.step(2.31, hover, 0.0, 0.0, false));
+  EnvelopeMonitor fall(limits);
+  for (double t = 0.0; t < 0.295; t += 0.01) EXPECT_FALSE(fall.step(t, Vector3(0, 0, -1.0), 0, 0, false)) << t;
+  EXPECT_TRUE(fall.step(0.3, Vector3(0, 0, -1.0), 0, 0, false));
+  EnvelopeMonitor impact(limits);
+  EXPECT_FALSE(impact.step(0.00, hover, 0, 0, false));
+  EXPECT_FALSE(impact.step(0.01, Vector3(0, 0, -80.0), 0, 0, false));  // mean (9.8 + 80) / 2 = 4.6 g
+  EXPECT_TRUE(impact.step(0.02, Vector3(0, 0, -80.0), 0, 0, false));   // (9.8 + 160) / 3 = 5.8 g
+  EnvelopeMonitor vibration(limits);
+  for (int k = 0; k < 200; ++k)  // 200 Hz, an 8 g spike every fourth sample: a vibrating airframe
+    EXPECT_FALSE(vibration.step(0.005 * k, Vector3(0, 0, k % 4 == 3 ? -78.0 : -2.5), 0, 0, false)) << k;
+  EnvelopeMonitor killed(limits);
+  EXPECT_TRUE(killed.step(0.0, hover, 0, 0, true));
+}
+
+TEST(LogEvaluation, ASatelliteLossIsAGpsAnomalyWhileThePositionsStayGood) {
+  Faults faults;
+  faults.satellites = 4;  // under EKF2_REQ_NSATS (6): severity 1 + ln 1.5 per fix
+  const Evaluated run = evaluate(hover_flight(faults));
+  EXPECT_GT(share_recognised(run, 2, 20.5, 30.0), 0.9);
+  EXPECT_GT(share_recognised(run, 1, 32.0, 40.0), 0.9);
+  EXPECT_GT(share_recognised(run, 1, 0.0, 20.0), 0.99);
+  LogEvaluationSettings blind;
+  blind.use_reports = false;
+  EXPECT_GT(share_recognised(evaluate(hover_flight(faults), blind), 1, 0.0, 40.0), 0.99);
+}
+
+TEST(LogEvaluation, AGpsDropoutAndAStuckBarometerAreTheirSensorsAnomalies) {
+  Faults dropout;
+  dropout.gps_dropout = true;  // the last fix at 19.9 s; timeout 1 s
+  const Evaluated gps = evaluate(hover_flight(dropout));
+  EXPECT_GT(share_recognised(gps, 2, 21.5, 30.0), 0.9);
+  EXPECT_GT(share_recognised(gps, 1, 32.0, 40.0), 0.9);
+  Faults stuck;
+  stuck.baro_stuck = true;  // 20 Hz: 5 identical readings spanning 1 s from 21.0 s
+  const Evaluated baro = evaluate(hover_flight(stuck));
+  EXPECT_GT(share_recognised(baro, 3, 21.5, 30.0), 0.9);
+  EXPECT_GT(share_recognised(baro, 1, 32.0, 40.0), 0.9);
+  EXPECT_LT(share_recognised(baro, 2, 0.0, 40.0), 0.01);
+}
+
+TEST(LogEvaluation, ThroughGpsNoiseThePositionStaysWithinMetresOfTheTruth) {
+  Faults faults;
+  faults.gps_noise = 7.0;  // [m] per axis
+  const Evaluated run = evaluate(hover_flight(faults));
+  EXPECT_GT(share_recognised(run, 2, 21.0, 30.0), 0.8);
+  std::vector<double> errors;
+  for (const LogStep& step : run.steps)
+    if (step.t - 100.0 >= 20.0 && step.t - 100.0 < 30.0) errors.push_back((step.mean.head<3>() - kHover).norm());
+  std::sort(errors.begin(), errors.end());
+  ASSERT_FALSE(errors.empty());
+  const double p95 = errors[errors.size() * 95 / 100];
+  EXPECT_LT(p95, 3.0);
+}
+
+TEST(LogEvaluation, ACompassStatusHoldsThroughHeavyNoiseWhileTheWindowedTestSupportsIt) {
+  Faults faults;
+  faults.heading_noise = 0.8;  // [rad]: most readings far off, some ordinary
+  const Evaluated held = evaluate(hover_flight(faults));
+  LogEvaluationSettings no_hold;
+  no_hold.hold_ratio = 0.0;
+  const Evaluated flickering = evaluate(hover_flight(faults), no_hold);
+  const double with = share_recognised(held, 4, 20.5, 30.0), without = share_recognised(flickering, 4, 20.5, 30.0);
+  EXPECT_GT(with, 0.9);
+  EXPECT_GT(with, without);
+  EXPECT_GT(share_recognised(held, 1, 32.0, 40.0), 0.9);  // and lets go after the fault
 }
 
 TEST(LogEvaluation, ABarometerJumpIsABarometerAnomaly) {

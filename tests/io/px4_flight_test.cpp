@@ -344,6 +344,28 @@ TEST(EvaluateUlog, LogCutInTheMiddleIsEvaluatedUpToTheCut) {
   EXPECT_LT(t_cut, 5115.0);  // ... and before the end (5120.5 s)
 }
 
+// Out of envelope (mode_id 5) from the moment the vehicle leaves it, at the times the logs'
+// descriptions give (../shared/data/flightlogs/SOURCES.md, read off the autopilots' own
+// records): the two octocopter kill switches and the ArduPilot flip; never earlier.
+TEST(EvaluateUlog, KilledAndTumblingVehiclesAreOutOfEnvelopeFromTheEvent) {
+  for (const auto& [name, event] : {std::pair{"px4_cubeorange_octo_flight_kill.ulg", 608.1},
+                                    std::pair{"px4_cubeorange_octo_lowbatt_failsafe_kill.ulg", 1103.6},
+                                    std::pair{"ardupilot_copter_log171_compass_ekf_crash.bin", 238.9}}) {
+    REQUIRE_FLIGHTLOG(path, name);
+    testing::TemporaryDirectory dir;
+    const FlightCsv csv = evaluate_log(path, dir);
+    double first = std::numeric_limits<double>::quiet_NaN();
+    for (std::size_t i = 0; i < csv.rows() && std::isnan(first); ++i)
+      if (csv["mode_id"][i] == 5) first = csv["t"][i];
+    EXPECT_GE(first, event - 0.1) << name;
+    EXPECT_LE(first, event + 0.6) << name;
+  }
+  // A clean mission never leaves it.
+  REQUIRE_FLIGHTLOG(clean, "px4_fmuv3_quad_mission_rtl.ulg");
+  testing::TemporaryDirectory dir;
+  EXPECT_EQ(fraction(evaluate_log(clean, dir)["mode_id"], [](double v) { return v == 5; }), 0.0);
+}
+
 /// The lines of a flight.csv (header included) whose time is below `before`.
 std::vector<std::string> rows_before(const std::string& csv, double before) {
   std::istringstream in(csv);
