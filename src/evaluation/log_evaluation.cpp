@@ -94,8 +94,11 @@ void InputNoiseEstimate::add(const RecordedFlight::Imu& sample) {
   if (previous_) {
     Vector<6> d;
     d << sample.specific_force - previous_->specific_force, sample.angular_rate - previous_->angular_rate;
-    sum_ += d;
-    sum2_ += d.cwiseProduct(d);
+    const double keep = std::exp(-std::max(sample.t - previous_->t, 0.0) / forgetting_time_);
+    weight_ = keep * weight_ + 1.0;
+    const Vector<6> before = mean_;
+    mean_ += (d - mean_) / weight_;
+    spread_ = keep * spread_ + (d - before).cwiseProduct(d - mean_);
     ++intervals_;
   }
   previous_ = sample;
@@ -103,8 +106,7 @@ void InputNoiseEstimate::add(const RecordedFlight::Imu& sample) {
 
 Vector<6> InputNoiseEstimate::value() const {
   if (intervals_ < 2) return Vector<6>::Zero();
-  const double n = static_cast<double>(intervals_);
-  const Vector<6> variance = (sum2_ / n - (sum_ / n).cwiseProduct(sum_ / n)).cwiseMax(0.0);
+  const Vector<6> variance = (spread_ / weight_).cwiseMax(0.0);
   return (variance / 2.0).cwiseSqrt();  // var(x_i - x_{i-1}) = 2 var(x) for white x
 }
 
@@ -160,8 +162,8 @@ LogCalibration calibrate(const RecordedFlight& flight, const LogEvaluationSettin
                                 " deg (the log's FD_FAIL_R / FD_FAIL_P)");
   }
   calibration.notes.push_back(whole_log ? "calibration: whole log (not causal)"
-                                        : "calibration: leading (causal), input noises over the first " +
-                                              shortest_text(settings.calibration_window) + " s");
+                                        : "calibration: leading (causal), input noises forgetting over " +
+                                              shortest_text(settings.input_noise_time) + " s");
 
   // Initial state: the latest GPS fix and the initial attitude; P(0) from the nominal noises.
   ImuModel::State& x0 = calibration.x0;
@@ -271,6 +273,24 @@ double ReceiverMonitor::severity(const RecordedFlight::GpsReceiver& r) {
   return severity;
 }
 
+double DriftMonitor::severity(const RecordedFlight::Gps& fix) {
+  if (!fix.velocity_valid) {
+    window_.clear();  // the integral needs every velocity
+    return multicopter::kNaN;
+  }
+  window_.push_back(fix);
+  while (fix.t - window_.front().t > checks_->drift_window) window_.pop_front();
+  const double span = fix.t - window_.front().t;
+  if (span < 0.8 * checks_->drift_window) return multicopter::kNaN;
+  Vector3 drift = fix.position - window_.front().position;
+  for (std::size_t i = 1; i < window_.size(); ++i)  // trapezoids
+    drift -= 0.5 * (window_[i].velocity + window_[i - 1].velocity) * (window_[i].t - window_[i - 1].t);
+  const double horizontal = drift.head<2>().norm() / span / (checks_->drift_factor * requirements_->hdrift);
+  const double vertical = std::abs(drift[2]) / span / (checks_->drift_factor * requirements_->vdrift);
+  const double ratio = std::max(horizontal, vertical);
+  return ratio > 1.0 ? severity_of(ratio) : multicopter::kNaN;
+}
+
 // ---------------------------------------------------------------------------------------------
 // Step assembly
 
@@ -292,13 +312,13 @@ LogStepAssembler::LogStepAssembler(const RecordedFlight& flight, const LogCalibr
       baro_report_(settings.reports),
       mag_report_(settings.reports),
       receiver_report_(flight.gps_requirements, settings.receiver),
-      noise_window_end_(flight.imu.front().t + settings.calibration_window) {
+      drift_report_(flight.gps_requirements, settings.receiver),
+      input_noise_(settings.input_noise_time) {
   // Readings before the start initialised the filter; they are not steps.
   const double t0 = flight.imu[calibration.first_imu].t;
   note_readings(gps_.advance(t0 - 1e-9), baro_.advance(t0 - 1e-9), magnetometer_.advance(t0 - 1e-9));
   for (const auto& report : receiver_.passed(receiver_.advance(t0 - 1e-9))) receiver_report_.severity(report);
-  for (std::size_t i = 0; i < calibration.first_imu && flight.imu[i].t <= noise_window_end_; ++i)
-    input_noise_.add(flight.imu[i]);
+  for (std::size_t i = 0; i < calibration.first_imu; ++i) input_noise_.add(flight.imu[i]);
 }
 
 void LogStepAssembler::input_noises(double& accel, double& gyro) const {
@@ -316,6 +336,7 @@ void LogStepAssembler::note_readings(std::size_t gps, std::size_t baro, std::siz
   for (const auto& fix : gps_.passed(gps)) {
     gps_report_.reading(fix.t, previous_fix != nullptr && fix.position == previous_fix->position &&
                                    fix.velocity == previous_fix->velocity);
+    drift_ = worse(drift_, drift_report_.severity(fix));
     previous_fix = &fix;
   }
   const auto* previous_baro = baro_.passed(baro).data() == flight_.baro_altitude.data() ? nullptr : baro_.passed(baro).data() - 1;
@@ -345,19 +366,20 @@ bool LogStepAssembler::next(const ImuModel::State& estimate, LogReadings& out) {
   out.u.angular_rate = imu.angular_rate;
   out.u.dt = std::clamp(t - t_previous_, 0.0, settings_.max_step);
   t_previous_ = t;
-  if (t <= noise_window_end_) input_noise_.add(imu);
+  input_noise_.add(imu);
   input_noises(out.accel_noise, out.gyro_noise);
 
   ImuModel::Measurement& y = out.y;
   y.setConstant(multicopter::kNaN);
   out.gps = nullptr;
   const std::size_t fixes = gps_.advance(t), baro = baro_.advance(t), magnetometer = magnetometer_.advance(t);
+  drift_ = multicopter::kNaN;
   note_readings(fixes, baro, magnetometer);
   if (settings_.use_reports) {
     double receiver = multicopter::kNaN;
     for (const auto& report : receiver_.passed(receiver_.advance(t)))
       receiver = worse(receiver, receiver_report_.severity(report));
-    y[kGpsReport] = worse(receiver, gps_report_.severity(t, fixes > 0));
+    y[kGpsReport] = worse(worse(receiver, drift_), gps_report_.severity(t, fixes > 0));
     y[kBaroReport] = baro_report_.severity(t, baro > 0);
     y[kMagReport] = mag_report_.severity(t, magnetometer > 0);
   }
@@ -365,7 +387,8 @@ bool LogStepAssembler::next(const ImuModel::State& estimate, LogReadings& out) {
   const bool stuck_ok = !settings_.use_reports;
   if (fixes > 0 && (stuck_ok || !gps_report_.stuck())) {
     const auto* fix = out.gps = gps_.latest();
-    y.segment<3>(kGpsN) = fix->position;
+    // Positions that drift from their own velocities measure nothing either.
+    if (stuck_ok || std::isnan(drift_)) y.segment<3>(kGpsN) = fix->position;
     if (fix->velocity_valid) y.segment<3>(kGpsVn) = fix->velocity;
     if (settings_.use_gps_accuracy && std::isfinite(fix->eph) && fix->eph > 0.0)
       y[kGpsAccuracy] = std::log(fix->eph / calibration_.model.gps_eph_nominal);

@@ -102,7 +102,8 @@ void read_receiver_reports(const ULog& log, const std::string& topic, RecordedFl
   std::string logged;
   for (auto [name, value] : {std::pair{"EKF2_REQ_NSATS", &required.satellites}, std::pair{"EKF2_REQ_EPH", &required.eph},
                              std::pair{"EKF2_REQ_EPV", &required.epv}, std::pair{"EKF2_REQ_SACC", &required.sacc},
-                             std::pair{"EKF2_REQ_PDOP", &required.pdop}}) {
+                             std::pair{"EKF2_REQ_PDOP", &required.pdop}, std::pair{"EKF2_REQ_HDRIFT", &required.hdrift},
+                             std::pair{"EKF2_REQ_VDRIFT", &required.vdrift}}) {
     const auto p = log.parameters().find(name);
     if (p == log.parameters().end() || !p->second.number() || !(*p->second.number() > 0)) continue;
     *value = *p->second.number();

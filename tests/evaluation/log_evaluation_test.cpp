@@ -43,13 +43,17 @@ RecordedFlight hover_flight(const Faults& faults = {}, double duration = 40.0) {
   RecordedFlight flight;
   flight.name = "synthetic";
   const auto in_fault = [&](double t) { return t >= faults.fault_start && t < faults.fault_end; };
+  // The receiver's position error: 0.3 m per axis, correlated over 10 s (first order, as a
+  // receiver's error wanders rather than jumps from fix to fix).
+  Vector3 gps_error = noise(0.3);
   for (int i = 0; i <= static_cast<int>(duration * 100); ++i) {
     const double t = 100.0 + i * 0.01;  // a log's clock does not start at 0
     const Vector3 force = Vector3(0.0, 0.0, -kG) + noise(0.05);
     flight.imu.push_back({t, force, noise(0.002)});
     const bool fault = in_fault(t - 100.0);
+    if (i % 20 == 10) gps_error = 0.98 * gps_error + std::sqrt(1.0 - 0.98 * 0.98) * noise(0.3);
     if (i % 20 == 10 && !(fault && faults.gps_dropout)) {
-      const Vector3 position = kHover + noise(0.3);
+      const Vector3 position = kHover + gps_error;
       RecordedFlight::Gps fix{t, position, noise(0.05), true, 0.6, 0.9, 0.2};
       if (fault) fix.position += Vector3(faults.gps_offset, 0.0, 0.0) + noise(faults.gps_noise);
       flight.gps.push_back(fix);
@@ -212,7 +216,9 @@ TEST(LogEvaluation, AGpsJumpIsAGpsAnomalyAndItsTestRatioPassesTheGate) {
   faults.gps_offset = 15.0;
   const Evaluated run = evaluate(hover_flight(faults));
   EXPECT_GT(share_recognised(run, 2, 21.0, 30.0), 0.9);
-  EXPECT_GT(share_recognised(run, 1, 35.0, 40.0), 0.9);
+  // The jump back at 30 s is a drift of 3 m/s to the 5 s drift check until 35 s: healthy after.
+  EXPECT_GT(share_recognised(run, 2, 30.0, 35.0), 0.9);
+  EXPECT_GT(share_recognised(run, 1, 37.0, 40.0), 0.9);
   EXPECT_GT(run.evaluation.summary.max_test_ratio[0], 1.0);  // gps_pos
   EXPECT_LT(run.evaluation.summary.max_test_ratio[3], 1.0);  // baro
 }

@@ -70,9 +70,9 @@ using TestRatios = std::array<double, kTestRatioCount>;
 /// Where the numbers the evaluation takes from the log itself come from.
 enum class CalibrationSource {
   /// Causal: each step uses only the data up to its time. The input noises are estimated from
-  /// the IMU samples of the log's first calibration_window seconds as they arrive, then frozen;
-  /// the median IMU step from the intervals before the first step; B_ref from the first
-  /// readings as they arrive.
+  /// the IMU samples so far, forgetting with time constant input_noise_time; the median IMU
+  /// step from the intervals before the first step; B_ref from the first readings as they
+  /// arrive.
   leading,
   /// The whole log, the fault included: the input noises and the median step of every IMU
   /// sample (not causal; kept for comparison).
@@ -100,6 +100,28 @@ struct ReceiverChecks {
   /// noise_per_ms fails above this factor times its median over the first noise_reports reports.
   double noise_factor = 2.0;
   int noise_reports = 10;
+  /// Position drift: over the fixes of the last drift_window, the position change less the
+  /// integral of the reported velocity, per second, fails above drift_factor x the autopilot's
+  /// EKF2_REQ_HDRIFT (horizontal) or EKF2_REQ_VDRIFT (vertical). PX4 checks it on the ground,
+  /// standing still; in flight we allow twice as much (the shared clean logs reach 0.12 m/s
+  /// horizontally and 0.26 m/s vertically over 5 s).
+  double drift_window = 5.0;  // [s]
+  double drift_factor = 2.0;
+};
+
+/// The drift check of ReceiverChecks over the 3D fixes: the reported positions against the
+/// integral of the reported velocities.
+class DriftMonitor {
+ public:
+  DriftMonitor(const RecordedFlight::GpsRequirements& requirements, const ReceiverChecks& checks)
+      : requirements_(&requirements), checks_(&checks) {}
+  /// The severity of a fix (NaN: passes, or no full window yet).
+  double severity(const RecordedFlight::Gps& fix);
+
+ private:
+  const RecordedFlight::GpsRequirements* requirements_;
+  const ReceiverChecks* checks_;
+  std::deque<RecordedFlight::Gps> window_;
 };
 
 /// The flight envelope the log model holds in (docs/real-flights.md, "Out of envelope").
@@ -152,9 +174,10 @@ struct LogEvaluationSettings {
   /// model settings' values. Off when the user sets either noise.
   bool input_noise_from_log = true;
   CalibrationSource calibration = CalibrationSource::leading;
-  /// [s] The leading calibration's window, from the log's first IMU sample: the input noises
-  /// are estimated over it and then stay fixed.
-  double calibration_window = 10.0;
+  /// [s] The leading calibration's forgetting of the input noises (exponential weights
+  /// exp(-age / input_noise_time)): long against a manoeuvre, short against a flight, so that
+  /// the in-flight vibration replaces that of the ground within a minute.
+  double input_noise_time = 30.0;
   /// The fewest IMU intervals the leading calibration estimates from: the evaluation starts no
   /// earlier than this many intervals into the log, and the input noises stay at the model
   /// settings' values until as many intervals have been seen.
@@ -233,16 +256,22 @@ struct LogCalibration {
 LogCalibration calibrate(const RecordedFlight& flight, const LogEvaluationSettings& settings);
 
 /// Per axis (accelerometer x y z, gyroscope x y z) the standard deviation of successive
-/// differences / sqrt 2 of the samples added so far: the white part of the logged input samples.
+/// differences / sqrt 2 of the samples added so far: the white part of the logged input
+/// samples. With a finite forgetting time the differences are weighted by exp(-age / time)
+/// (West's weighted incremental mean and variance); infinite: all alike.
 class InputNoiseEstimate {
  public:
+  explicit InputNoiseEstimate(double forgetting_time = std::numeric_limits<double>::infinity())
+      : forgetting_time_(forgetting_time) {}
   void add(const RecordedFlight::Imu& sample);
   long intervals() const { return intervals_; }
   Vector<6> value() const;  // zero with fewer than two intervals
 
  private:
+  double forgetting_time_;
   std::optional<RecordedFlight::Imu> previous_;
-  Vector<6> sum_ = Vector<6>::Zero(), sum2_ = Vector<6>::Zero();
+  double weight_ = 0.0;
+  Vector<6> mean_ = Vector<6>::Zero(), spread_ = Vector<6>::Zero();  // weighted mean, sum of squares
   long intervals_ = 0;
 };
 
@@ -360,8 +389,9 @@ class LogStepAssembler {
   SeriesCursor<RecordedFlight::Scalar> motors_killed_;
   ReportMonitor gps_report_, baro_report_, mag_report_;
   ReceiverMonitor receiver_report_;
-  InputNoiseEstimate input_noise_;  // leading calibration: the window's samples so far
-  double noise_window_end_;
+  DriftMonitor drift_report_;
+  InputNoiseEstimate input_noise_;  // leading calibration: the samples so far
+  double drift_ = multicopter::kNaN;  // the drift check's severity over this step's fixes
   double mag_sum_ = 0.0;            // leading calibration: B_ref's readings so far
   int mag_count_ = 0;
 };

@@ -57,6 +57,8 @@ struct RecordedFlight {
     double epv = 5.0;       // EKF2_REQ_EPV [m]
     double sacc = 0.5;      // EKF2_REQ_SACC [m/s]
     double pdop = 2.5;      // EKF2_REQ_PDOP
+    double hdrift = 0.1;    // EKF2_REQ_HDRIFT [m/s] (horizontal position drift, stationary)
+    double vdrift = 0.2;    // EKF2_REQ_VDRIFT [m/s]
     std::string source = "PX4 defaults";
   };
   struct Scalar { double t; double value; };
