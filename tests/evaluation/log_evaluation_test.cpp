@@ -226,29 +226,29 @@ TEST(LogEvaluation, AGpsJumpIsAGpsAnomalyAndItsTestRatioPassesTheGate) {
 // --- report evidence, verdicts and the envelope, by hand ----------------------------------
 
 TEST(ReportMonitor, ReadingsThatStopOrRepeatAreReportedWithTheirSeverity) {
-  const ReportChecks checks;  // timeout max(1 s, 4 intervals), stuck: 5 readings over 1 s
+  const ReportChecks checks;  // timeout max(1.5 s, 4 intervals), stuck: 5 readings over 1 s
   ReportMonitor monitor(checks);
   double t = 0.0;
   for (int k = 0; k < 20; ++k, t += 0.1) {
     monitor.reading(t, false);
     EXPECT_TRUE(std::isnan(monitor.severity(t, true)));
   }
-  // Last reading at 1.9 s; nominal interval 0.1 s, timeout 1 s: silent until 2.9 s, then one
-  // report per 0.1 s of severity 1 + ln(age / 1 s).
-  EXPECT_TRUE(std::isnan(monitor.severity(2.85, false)));
-  EXPECT_NEAR(monitor.severity(3.4, false), 1.0 + std::log(1.5), 1e-12);
-  EXPECT_TRUE(std::isnan(monitor.severity(3.45, false)));  // 0.05 s after the last report
-  EXPECT_NEAR(monitor.severity(3.5, false), 1.0 + std::log(1.6), 1e-12);
-  // Identical readings from 4 s at 10 Hz: stuck once they number 5 and span 1 s (at 5.0 s).
-  for (t = 4.0; t < 4.95; t += 0.1) {
-    monitor.reading(t, t > 4.05);
+  // Last reading at 1.9 s; nominal interval 0.1 s, timeout 1.5 s: silent until 3.4 s, then one
+  // report per 0.1 s of severity 1 + ln(age / 1.5 s).
+  EXPECT_TRUE(std::isnan(monitor.severity(3.35, false)));
+  EXPECT_NEAR(monitor.severity(3.9, false), 1.0 + std::log(2.0 / 1.5), 1e-12);
+  EXPECT_TRUE(std::isnan(monitor.severity(3.95, false)));  // 0.05 s after the last report
+  EXPECT_NEAR(monitor.severity(4.0, false), 1.0 + std::log(2.1 / 1.5), 1e-12);
+  // Identical readings from 5 s at 10 Hz: stuck once they number 5 and span 1 s (at 6.0 s).
+  for (t = 5.0; t < 5.95; t += 0.1) {
+    monitor.reading(t, t > 5.05);
     EXPECT_FALSE(monitor.stuck()) << t;
     EXPECT_TRUE(std::isnan(monitor.severity(t, true))) << t;
   }
-  monitor.reading(5.0, true);
+  monitor.reading(6.0, true);
   EXPECT_TRUE(monitor.stuck());
-  EXPECT_NEAR(monitor.severity(5.0, true), 1.0 + std::log(11.0 / 5.0), 1e-12);  // 11 in a row
-  monitor.reading(5.1, false);
+  EXPECT_NEAR(monitor.severity(6.0, true), 1.0 + std::log(11.0 / 5.0), 1e-12);  // 11 in a row
+  monitor.reading(6.1, false);
   EXPECT_FALSE(monitor.stuck());
 }
 

@@ -83,7 +83,7 @@ enum class CalibrationSource {
 struct ReportChecks {
   /// Readings that stop: none for longer than max(timeout_min, timeout_intervals x the sensor's
   /// nominal interval, the median of its first nominal_intervals intervals).
-  double timeout_min = 1.0;  // [s]
+  double timeout_min = 1.5;  // [s]
   double timeout_intervals = 4.0;
   int nominal_intervals = 10;
   /// Readings that repeat: at least stuck_readings identical readings in a row, spanning at

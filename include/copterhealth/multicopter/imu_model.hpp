@@ -92,7 +92,10 @@ struct ImuModelSettings {
   double heading_std = 0.2;           // [rad]
   // Anomaly variances V added to the suspect rows (policies inflate and discard).
   double gps_position_anomaly_variance = 9.0;   // [m^2]
-  double gps_velocity_anomaly_variance = 4.0;   // [(m/s)^2]
+  /// [(m/s)^2] a good fix in the GPS anomaly mode speaks for healthy by sqrt((S + V) / S) per
+  /// row: with 4 (m/s)^2 against R = 0.09 the three velocity rows alone made that 300 per fix,
+  /// which outweighed a failed receiver check.
+  double gps_velocity_anomaly_variance = 1.0;
   double baro_anomaly_variance = 25.0;          // [m^2]
   double compass_anomaly_variance = 1.0;        // [rad^2]
   // Magnetic field strength row: y = |B| / B_ref - 1 (dimensionless).
@@ -106,9 +109,10 @@ struct ImuModelSettings {
   double gps_accuracy_log_std = 0.36;           // healthy std of ln(eph / gps_eph_nominal)
   double gps_accuracy_anomaly_variance = 4.0;   // V of the GPS anomaly on that row
   // Report rows (y = severity >= 1 when a sensor fails a report check, else no reading): one
-  // report of severity 1 is sqrt(s^2 / (s^2 + V)) exp((1/s^2 - 1/(s^2 + V)) / 2) = 330 times more
-  // likely in the sensor's anomaly status than in healthy with these values.
-  double report_std = 0.25;                     // healthy std of a report row
+  // report of severity y is sqrt(s^2 / (s^2 + V)) exp(y^2 (1/s^2 - 1/(s^2 + V)) / 2) times more
+  // likely in the sensor's anomaly status than in healthy: 2.4e4 at y = 1, 3e6 at y = 1.18 (5
+  // satellites of 6) with these values.
+  double report_std = 0.2;                      // healthy std of a report row
   double report_anomaly_variance = 4.0;         // V of the sensor's anomaly on its report row
   // Mode switching as rates [1/s] (turned into a per-step matrix for the step length).
   double anomaly_onset_rate = 0.01;    // healthy -> each anomaly status
