@@ -331,25 +331,27 @@ void LogStepAssembler::input_noises(double& accel, double& gyro) const {
   gyro = std::max(noise.tail<3>().maxCoeff(), gyro);
 }
 
+namespace {
+
+/// Passes the `count` samples `cursor` just passed to `monitor`, each marked identical to the
+/// one before it or not by `same`.
+template <class Sample, class Same>
+void note(ReportMonitor& monitor, const SeriesCursor<Sample>& cursor, std::size_t count, Same same) {
+  const Sample* previous = cursor.before_passed(count);
+  for (const Sample& sample : cursor.passed(count)) {
+    monitor.reading(sample.t, previous != nullptr && same(sample, *previous));
+    previous = &sample;
+  }
+}
+
+}  // namespace
+
 void LogStepAssembler::note_readings(std::size_t gps, std::size_t baro, std::size_t magnetometer) {
-  const auto* previous_fix = gps_.passed(gps).data() == flight_.gps.data() ? nullptr : gps_.passed(gps).data() - 1;
-  for (const auto& fix : gps_.passed(gps)) {
-    gps_report_.reading(fix.t, previous_fix != nullptr && fix.position == previous_fix->position &&
-                                   fix.velocity == previous_fix->velocity);
-    drift_ = worse(drift_, drift_report_.severity(fix));
-    previous_fix = &fix;
-  }
-  const auto* previous_baro = baro_.passed(baro).data() == flight_.baro_altitude.data() ? nullptr : baro_.passed(baro).data() - 1;
-  for (const auto& reading : baro_.passed(baro)) {
-    baro_report_.reading(reading.t, previous_baro != nullptr && reading.value == previous_baro->value);
-    previous_baro = &reading;
-  }
-  const auto* previous_mag =
-      magnetometer_.passed(magnetometer).data() == flight_.magnetometer.data() ? nullptr : magnetometer_.passed(magnetometer).data() - 1;
-  for (const auto& reading : magnetometer_.passed(magnetometer)) {
-    mag_report_.reading(reading.t, previous_mag != nullptr && reading.value == previous_mag->value);
-    previous_mag = &reading;
-  }
+  note(gps_report_, gps_, gps, [](const auto& a, const auto& b) { return a.position == b.position && a.velocity == b.velocity; });
+  for (const auto& fix : gps_.passed(gps)) drift_ = worse(drift_, drift_report_.severity(fix));
+  const auto same_value = [](const auto& a, const auto& b) { return a.value == b.value; };
+  note(baro_report_, baro_, baro, same_value);
+  note(mag_report_, magnetometer_, magnetometer, same_value);
 }
 
 double LogStepAssembler::mag_reference() const {

@@ -309,9 +309,12 @@ class SeriesCursor {
     return next_ - before;
   }
   const Sample* latest() const { return next_ == 0 ? nullptr : &(*samples_)[next_ - 1]; }
-  /// The `count` samples passed last, oldest first.
+  /// The `count` samples passed last, oldest first, and the sample before them (nullptr: none).
   std::span<const Sample> passed(std::size_t count) const {
     return std::span<const Sample>(samples_->data() + (next_ - count), count);
+  }
+  const Sample* before_passed(std::size_t count) const {
+    return next_ > count ? &(*samples_)[next_ - count - 1] : nullptr;
   }
 
  private:
