@@ -274,7 +274,8 @@ double ReceiverMonitor::severity(const RecordedFlight::GpsReceiver& r) {
 }
 
 double DriftMonitor::severity(const RecordedFlight::Gps& fix) {
-  if (!fix.velocity_valid) {
+  // A receiver that reports no accuracy (the ArduPilot mapping) is not held to PX4's numbers.
+  if (!fix.velocity_valid || !std::isfinite(fix.eph)) {
     window_.clear();  // the integral needs every velocity
     return multicopter::kNaN;
   }

@@ -104,7 +104,9 @@ struct ReceiverChecks {
   /// integral of the reported velocity, per second, fails above drift_factor x the autopilot's
   /// EKF2_REQ_HDRIFT (horizontal) or EKF2_REQ_VDRIFT (vertical). PX4 checks it on the ground,
   /// standing still; in flight we allow twice as much (the shared clean logs reach 0.12 m/s
-  /// horizontally and 0.26 m/s vertically over 5 s).
+  /// horizontally and 0.26 m/s vertically over 5 s). Only fixes with a reported eph are checked:
+  /// the ArduPilot log's receiver, which reports none, drifts from its ground speed and course by
+  /// 0.10 m/s (median) to 0.45 m/s (95th percentile).
   double drift_window = 5.0;  // [s]
   double drift_factor = 2.0;
 };
