@@ -286,8 +286,13 @@ double DriftMonitor::severity(const RecordedFlight::Gps& fix) {
   Vector3 drift = fix.position - window_.front().position;
   for (std::size_t i = 1; i < window_.size(); ++i)  // trapezoids
     drift -= 0.5 * (window_[i].velocity + window_[i - 1].velocity) * (window_[i].t - window_[i - 1].t);
-  const double horizontal = drift.head<2>().norm() / span / (checks_->drift_factor * requirements_->hdrift);
-  const double vertical = std::abs(drift[2]) / span / (checks_->drift_factor * requirements_->vdrift);
+  // The limits: the autopilot's, or the receiver's own accuracy over the window when it claims
+  // less (a receiver is held to what it reports).
+  const double epv = std::isfinite(fix.epv) ? fix.epv : 0.0;
+  const double horizontal_limit = std::max(checks_->drift_factor * requirements_->hdrift, fix.eph / span);
+  const double vertical_limit = std::max(checks_->drift_factor * requirements_->vdrift, epv / span);
+  const double horizontal = drift.head<2>().norm() / span / horizontal_limit;
+  const double vertical = std::abs(drift[2]) / span / vertical_limit;
   const double ratio = std::max(horizontal, vertical);
   return ratio > 1.0 ? severity_of(ratio) : multicopter::kNaN;
 }

@@ -102,7 +102,8 @@ struct ReceiverChecks {
   int noise_reports = 10;
   /// Position drift: over the fixes of the last drift_window, the position change less the
   /// integral of the reported velocity, per second, fails above drift_factor x the autopilot's
-  /// EKF2_REQ_HDRIFT (horizontal) or EKF2_REQ_VDRIFT (vertical). PX4 checks it on the ground,
+  /// EKF2_REQ_HDRIFT (horizontal) or EKF2_REQ_VDRIFT (vertical), or above the fix's eph (epv)
+  /// per window length where that is larger: a receiver is held to its own reported accuracy. PX4 checks it on the ground,
   /// standing still; in flight we allow twice as much (the shared clean logs reach 0.12 m/s
   /// horizontally and 0.26 m/s vertically over 5 s). Only fixes with a reported eph are checked:
   /// the ArduPilot log's receiver, which reports none, drifts from its ground speed and course by
