@@ -74,6 +74,13 @@ Vector3 initial_attitude(const RecordedFlight& flight, std::size_t first_imu, do
   return attitude;
 }
 
+/// The upper median of `values` (not empty).
+double median_of(std::vector<double> values) {
+  const auto middle = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
+  std::nth_element(values.begin(), middle, values.end());
+  return *middle;
+}
+
 /// Median of successive differences of the times of imu[0..end).
 double median_step(const std::vector<RecordedFlight::Imu>& imu, std::size_t end) {
   end = std::min(end, imu.size());
@@ -81,9 +88,7 @@ double median_step(const std::vector<RecordedFlight::Imu>& imu, std::size_t end)
   std::vector<double> steps;
   steps.reserve(end - 1);
   for (std::size_t i = 1; i < end; ++i) steps.push_back(imu[i].t - imu[i - 1].t);
-  const auto middle = steps.begin() + static_cast<std::ptrdiff_t>(steps.size() / 2);
-  std::nth_element(steps.begin(), middle, steps.end());
-  return *middle;
+  return median_of(std::move(steps));
 }
 
 }  // namespace
@@ -206,12 +211,6 @@ double severity_of(double ratio) { return std::min(1.0 + std::log(ratio), 6.0); 
 
 /// The larger severity; NaN only when both are.
 double worse(double a, double b) { return std::isnan(a) ? b : std::isnan(b) ? a : std::max(a, b); }
-
-double median_of(std::vector<double> values) {
-  const auto middle = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
-  std::nth_element(values.begin(), middle, values.end());
-  return *middle;
-}
 
 }  // namespace
 
@@ -574,15 +573,9 @@ const TestRatios& LogFilter::step(const LogReadings& readings, const std::string
   }
   for (auto& window : nis_window_)
     while (!window.empty() && readings.t - window.front().first > settings_.hold_window) window.pop_front();
-  if (settings_.estimate_anomaly_variance) {
-    const auto& m = model.settings();
-    for (const auto& [row, setting] :
-         {std::pair{kGpsN, m.gps_position_anomaly_variance}, std::pair{kGpsE, m.gps_position_anomaly_variance},
-          std::pair{kGpsD, m.gps_position_anomaly_variance}, std::pair{kGpsVn, m.gps_velocity_anomaly_variance},
-          std::pair{kGpsVe, m.gps_velocity_anomaly_variance}, std::pair{kGpsVd, m.gps_velocity_anomaly_variance},
-          std::pair{kBaroD, m.baro_anomaly_variance}, std::pair{kHeading, m.compass_anomaly_variance}})
-      model.set_anomaly_variance(row, std::max(setting, excess_[row]));
-  }
+  if (settings_.estimate_anomaly_variance)
+    for (int row = 0; row < kStateRows; ++row)
+      model.set_anomaly_variance(row, std::max(model.anomaly_variance_setting(row), excess_[row]));
   for (std::size_t g = 0; g < kTestRatioGroups.size(); ++g) {
     double largest = multicopter::kNaN;
     for (int i = kTestRatioGroups[g].first; i <= kTestRatioGroups[g].last; ++i)
@@ -685,7 +678,7 @@ LogEvaluation evaluate_recorded_flight(const RecordedFlight& flight, const LogEv
   FlightEvaluation evaluation = evaluator.evaluation();
   summary.steps = evaluation.summary.steps;
   summary.t_end = assembler.last_time();
-  summary.accel_noise = readings.accel_noise;  // the last step's: the leading window's estimate
+  summary.accel_noise = readings.accel_noise;  // the last step's (the leading estimate at the end)
   summary.gyro_noise = readings.gyro_noise;
   summary.mag_reference = assembler.mag_reference();
   summary.time_fraction_recognised = evaluation.summary.recognised_share;

@@ -117,6 +117,13 @@ auto ImuModel::process_noise_for(double dt) const -> StateCovariance {
 
 void ImuModel::set_step_length(double dt) { process_noise_ = process_noise_for(dt); }
 
+double ImuModel::anomaly_variance_setting(int row) const {
+  for (Sensor sensor : kSensors)
+    for (const SuspectRow& suspect : suspect_rows(sensor))
+      if (suspect.row == row) return settings_.*suspect.anomaly_variance;
+  return 0.0;
+}
+
 void ImuModel::set_anomaly_variance(int row, double variance) {
   for (auto& observation : observations_)
     if (observation.suspect[row]) observation.anomaly_variance[row] = variance;

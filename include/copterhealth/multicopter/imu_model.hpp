@@ -161,8 +161,9 @@ class ImuModel {
   /// deviations; NaN: none): max(nominal, reported) per row. The nominal stds are the settings'.
   void set_gps_accuracy(double eph, double epv, double sacc);
   /// V of `row` in every mode that suspects it (the anomaly variance the inflate and discard
-  /// policies add), until set again.
+  /// policies add), until set again; and the settings' value of it (0 for a row no mode suspects).
   void set_anomaly_variance(int row, double variance);
+  double anomaly_variance_setting(int row) const;
   /// The input noises (settings accel_noise, gyro_noise) that Q is made of from the next
   /// set_step_length() on.
   void set_input_noise(double accel_noise, double gyro_noise);
