@@ -5,6 +5,7 @@ flight logs, evaluated by `copterhealth evaluate`, scored by `copterhealth score
     python3 scripts/field_suite.py --cli build/copterhealth --logs ../shared/data/flightlogs --out suite
     python3 scripts/field_suite.py ... --subset          # the few cases CI scores
     python3 scripts/field_suite.py ... --set use_reports=0  # any setting of evaluate, every case
+    python3 scripts/field_suite.py ... --compare OTHER      # also OUT/comparison.md: OTHER's scores -> these
 
 Writes OUT/cases/NAME.ulg and NAME.labels.json, OUT/eval/NAME/ (evaluate's outputs),
 OUT/batch.json, OUT/scores.json and OUT/table.md (the tables of docs/real-flights.md).
@@ -71,6 +72,9 @@ NOT_VISIBLE = {
     "mag-rotation-15",       # 0.26 rad
     "mag-disturbance-0.1",   # 0.05 gauss at hover thrust
 }
+# The GPS faults through which the position estimate is held to the autopilot's (noise of 5-10 m
+# and more, a drift of 1 m/s).
+THROUGH_GPS_FAULT = ("gps-noise-5m", "gps-noise-15m", "gps-drift-1")
 SUBSET = [("quad", "gps-drift-1"), ("quad", "baro-step-5m"), ("quad", "mag-rotation-60"), ("quad", None)]
 
 
@@ -118,8 +122,8 @@ def table(scores):
         kind = case["name"].split("-", 1)[1]
         rows.setdefault(kind, []).append(case)
     lines = ["| case | logs | detected | first alarm correct | dominant status | median delay [s] | "
-             "pre-onset false alarms | Brier | position error p95 [m] |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "pre-onset false alarms | Brier | position error p95 [m] | aligned [m] |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
 
     def cell(values, fmt):
         values = [v for v in values if v is not None]
@@ -138,7 +142,8 @@ def table(scores):
                      f"{cell([c['delay_s'] for c in group], '%.2f')} | "
                      f"{cell([c['pre_onset_false_alarm_share'] for c in group], '%.3f')} | "
                      f"{cell([c['brier'] for c in group], '%.3f')} | "
-                     f"{cell([c['position_error_p95_m'] for c in group], '%.1f')} |")
+                     f"{cell([c['position_error_p95_m'] for c in group], '%.1f')} | "
+                     f"{cell([c['position_error_p95_aligned_m'] for c in group], '%.1f')} |")
     t = scores["totals"]
     visible = [c for c in scores["cases"] if c["positive"] and c["name"].split("-", 1)[1] not in NOT_VISIBLE]
     clean_sources = [c for c in visible if not c["name"].startswith("hops-")]
@@ -152,11 +157,50 @@ def table(scores):
                  f"median delay {fmt(t['delay_median_s'], '%.2f')} s; false alarms before onset "
                  f"{fmt(t['pre_onset_false_alarm_share'], '%.3f')} of the airborne time "
                  f"({fmt(t['false_alarm_episodes_per_min'], '%.1f')} episodes per minute); mean Brier "
-                 f"{fmt(t['brier_mean'], '%.3f')}; mean position error p95 {fmt(t['position_error_p95_mean_m'], '%.1f')} m.")
+                 f"{fmt(t['brier_mean'], '%.3f')}; mean position error p95 {fmt(t['position_error_p95_mean_m'], '%.1f')} m "
+                 f"({fmt(t['position_error_p95_aligned_mean_m'], '%.1f')} m aligned).")
     lines.append("")
     lines.append(f"Faults of visible size detected: {sum(bool(c['detected']) for c in visible)}/{len(visible)}; on the "
                  f"quad mission and the octocopter, whose receivers pass their requirements: "
                  f"{sum(bool(c['detected']) for c in clean_sources)}/{len(clean_sources)}.")
+    through = [c for c in scores["cases"] if c["name"].split("-", 1)[1] in THROUGH_GPS_FAULT]
+    lines.append("")
+    lines.append("Position error p95 over the 10 s after onset, as is / aligned [m]: " + "; ".join(
+        f"{c['name']} {fmt(c['position_error_p95_m'], '%.1f')} / {fmt(c['position_error_p95_aligned_m'], '%.1f')}"
+        for c in through) + ".")
+    negatives = [c for c in scores["cases"] if not c["positive"]]
+    lines.append("")
+    lines.append("False alarms in the clean negatives' airborne time: " + ", ".join(
+        f"{c['name'].split('-', 1)[0]} {fmt(c['pre_onset_false_alarm_share'], '%.3f')}"
+        f" of {c['pre_onset_airborne_s']:.0f} s" for c in negatives) + ".")
+    return "\n".join(lines) + "\n"
+
+
+def comparison(scores, before):
+    """Markdown: per fault kind, the suite before -> now (detected, median delay, position error)."""
+    def by_kind(cases):
+        rows = OrderedDict()
+        for case in cases:
+            rows.setdefault(case["name"].split("-", 1)[1], []).append(case)
+        return rows
+
+    def median(values, fmt):
+        values = sorted(v for v in values if v is not None)
+        return fmt % values[(len(values) - 1) // 2] if values else "-"
+
+    def detected(group):
+        if group[0]["positive"]:
+            return f"{sum(bool(c['detected']) for c in group)}/{len(group)}"
+        return f"clean {sum(bool(c['clean']) for c in group)}/{len(group)}"
+
+    old = by_kind(before["cases"])
+    lines = ["| case | detected | median delay [s] | position error p95 [m] |", "|---|---|---|---|"]
+    for kind, group in by_kind(scores["cases"]).items():
+        prior = old.get(kind, [])
+        cells = [f"{detected(prior) if prior else '-'} → {detected(group)}"]
+        for key, fmt in (("delay_s", "%.2f"), ("position_error_p95_m", "%.1f")):
+            cells.append(f"{median([c[key] for c in prior], fmt)} → {median([c[key] for c in group], fmt)}")
+        lines.append(f"| {kind} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -169,6 +213,8 @@ def main():
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="a setting of `evaluate` for every case (repeatable)")
+    parser.add_argument("--compare", metavar="DIR",
+                        help="another suite's output: also write OUT/comparison.md, DIR's scores -> these")
     args = parser.parse_args()
     for sub in ("cases", "eval"):
         os.makedirs(os.path.join(args.out, sub), exist_ok=True)
@@ -190,6 +236,12 @@ def main():
     with open(os.path.join(args.out, "table.md"), "w") as f:
         f.write(table(scores))
     print(open(os.path.join(args.out, "table.md")).read())
+    if args.compare:
+        with open(os.path.join(args.compare, "scores.json")) as f:
+            before = json.load(f)
+        with open(os.path.join(args.out, "comparison.md"), "w") as f:
+            f.write(comparison(scores, before))
+        print(open(os.path.join(args.out, "comparison.md")).read())
 
 
 if __name__ == "__main__":

@@ -46,6 +46,7 @@ struct ScoreOptions {
   std::vector<std::string> labels, flights, references;
   std::string batch;
   double dwell = 0.5;
+  double error_window = 10.0;
   std::string json;
 };
 
@@ -95,6 +96,7 @@ int run_score(const ScoreOptions& options) {
 
   fieldtest::ScoreOptions settings;
   settings.dwell_s = options.dwell;
+  settings.error_window_s = options.error_window;
   std::vector<fieldtest::CaseScore> scores;
   fieldtest::ScoreTotals totals;
   const auto json = io::score_files(cases, settings, &scores, &totals);
@@ -151,6 +153,10 @@ void add_score_command(CLI::App& app, Action& action) {
   command->add_option("--dwell", options->dwell, "Seconds a status must hold to count as detected or as an alarm")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 3600.0));
+  command->add_option("--error-window", options->error_window,
+                      "Seconds from the first fault's start over which the position error is taken")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   command->add_option("--json", options->json, "Write the scores (cases and totals) as JSON");
   command->callback([&action, options] { action = [options] { return run_score(*options); }; });
 }

@@ -527,7 +527,8 @@ std::vector<std::string> paths(const py::object& value) {
   return {path_text(value)};
 }
 
-py::object score(const py::object& labels, const py::object& flight, const py::object& reference, double dwell) {
+py::object score(const py::object& labels, const py::object& flight, const py::object& reference, double dwell,
+                 double error_window) {
   const auto l = paths(labels), f = paths(flight), r = paths(reference);
   if (l.size() != f.size()) throw InputError("", 0, "flight", "give one flight per labels file");
   if (!r.empty() && r.size() != l.size()) throw InputError("", 0, "reference", "give one reference per labels file, or none");
@@ -535,6 +536,8 @@ py::object score(const py::object& labels, const py::object& flight, const py::o
   for (std::size_t i = 0; i < l.size(); ++i) cases.push_back({l[i], f[i], r.empty() ? "" : r[i]});
   fieldtest::ScoreOptions options;
   options.dwell_s = dwell;
+  if (!(error_window > 0)) throw InputError("", 0, "error_window", "expected a positive number of seconds");
+  options.error_window_s = error_window;
   return to_python(io::score_files(cases, options));
 }
 
@@ -612,11 +615,12 @@ clean copy. Writes out and its labels file (out.labels.json for out.ulg) and ret
 as a dict (docs/formats.md).)");
 
   m.def("score", &score, py::arg("labels"), py::arg("flight"), py::arg("reference") = py::none(),
-        py::arg("dwell") = 0.5,
+        py::arg("dwell") = 0.5, py::arg("error_window") = 10.0,
         R"(Score detectors' flight.csv files against labels, as `copterhealth score --json`.
 
 labels, flight (and reference, the flight.csv of evaluate on the clean source log): one path
-each, or lists of paths paired in order. Returns {"dwell_s", "cases", "totals"}
+each, or lists of paths paired in order; error_window: seconds from the first fault's start
+over which the position error is taken. Returns {"dwell_s", "error_window_s", "cases", "totals"}
 (docs/field-test-bench.md).)");
 
   py::class_<Estimator>(m, "Estimator", R"(An estimator for online use, one step at a time, with the same

@@ -180,18 +180,33 @@ CaseScore score_case(const std::string& name, const FaultLabels& labels, const D
     if (trace.position.size() != trace.t.size())
       throw InputError(name, 0, "est_px", "a reference is given but the detector's output has no position estimate");
     if (reference->t.empty()) throw InputError(name, 0, "px4_x", "the reference has no autopilot position");
-    std::vector<double> errors;
+    auto in_window = [&](std::size_t i, double from) {
+      return trace.t[i] >= from && trace.t[i] < from + options.error_window_s && inside(airborne, trace.t[i]) &&
+             trace.position[i].allFinite();
+    };
+    Vector3 offset = Vector3::Zero();
+    double before = 0.0;
     for (std::size_t i = 0; i < trace.t.size(); ++i)
-      if (trace.t[i] >= onset && inside(airborne, trace.t[i]) && trace.position[i].allFinite())
-        errors.push_back((trace.position[i] - reference_at(*reference, trace.t[i])).norm());
+      if (in_window(i, onset - options.error_window_s)) {
+        offset += trace.position[i] - reference_at(*reference, trace.t[i]);
+        before += 1.0;
+      }
+    std::vector<double> errors, aligned;
+    for (std::size_t i = 0; i < trace.t.size(); ++i)
+      if (in_window(i, onset)) {
+        const Vector3 error = trace.position[i] - reference_at(*reference, trace.t[i]);
+        errors.push_back(error.norm());
+        if (before > 0) aligned.push_back((error - offset / before).norm());
+      }
     score.position_error_p95_m = quantile(errors, 0.95);
+    score.position_error_p95_aligned_m = quantile(aligned, 0.95);
   }
   return score;
 }
 
 ScoreTotals score_totals(std::span<const CaseScore> cases) {
   ScoreTotals totals;
-  std::vector<double> delays, p95;
+  std::vector<double> delays, p95, p95_aligned;
   double alarm = 0.0, airborne = 0.0, brier = 0.0;
   std::size_t episodes = 0, briers = 0;
   for (const CaseScore& c : cases) {
@@ -202,6 +217,7 @@ ScoreTotals score_totals(std::span<const CaseScore> cases) {
     if (c.clean.value_or(false)) ++totals.negatives_clean;
     if (c.delay_s) delays.push_back(*c.delay_s);
     if (c.position_error_p95_m) p95.push_back(*c.position_error_p95_m);
+    if (c.position_error_p95_aligned_m) p95_aligned.push_back(*c.position_error_p95_aligned_m);
     alarm += c.pre_onset_alarm_s;
     airborne += c.pre_onset_airborne_s;
     episodes += c.false_alarm_episodes;
@@ -217,9 +233,13 @@ ScoreTotals score_totals(std::span<const CaseScore> cases) {
   totals.pre_onset_false_alarm_share = ratio(alarm, airborne);
   totals.false_alarm_episodes_per_min = ratio(double(episodes), airborne / 60.0);
   totals.brier_mean = ratio(brier, double(briers));
-  double sum = 0.0;
-  for (double v : p95) sum += v;
-  totals.position_error_p95_mean_m = ratio(sum, double(p95.size()));
+  auto mean = [](const std::vector<double>& values) {
+    double sum = 0.0;
+    for (double v : values) sum += v;
+    return ratio(sum, double(values.size()));
+  };
+  totals.position_error_p95_mean_m = mean(p95);
+  totals.position_error_p95_aligned_mean_m = mean(p95_aligned);
   return totals;
 }
 

@@ -173,6 +173,7 @@ ordered_json case_score_json(const CaseScore& s) {
           {"false_alarm_episodes_per_min", optional_json(s.false_alarm_episodes_per_min)},
           {"brier", optional_json(s.brier)},
           {"position_error_p95_m", optional_json(s.position_error_p95_m)},
+          {"position_error_p95_aligned_m", optional_json(s.position_error_p95_aligned_m)},
           {"confusion_s", confusion_json(s.confusion_s)},
           {"faults", faults}};
 }
@@ -190,6 +191,7 @@ ordered_json score_totals_json(const ScoreTotals& t) {
           {"false_alarm_episodes_per_min", optional_json(t.false_alarm_episodes_per_min)},
           {"brier_mean", optional_json(t.brier_mean)},
           {"position_error_p95_mean_m", optional_json(t.position_error_p95_mean_m)},
+          {"position_error_p95_aligned_mean_m", optional_json(t.position_error_p95_aligned_mean_m)},
           {"confusion_s", confusion_json(t.confusion_s)}};
 }
 
@@ -217,7 +219,7 @@ ordered_json score_files(const std::vector<ScoreCaseFiles>& cases, const ScoreOp
     scores.push_back(std::move(score));
   }
   const ScoreTotals totals = score_totals(scores);
-  ordered_json out = {{"dwell_s", options.dwell_s}, {"cases", list}, {"totals", score_totals_json(totals)}};
+  ordered_json out = {{"dwell_s", options.dwell_s}, {"error_window_s", options.error_window_s}, {"cases", list}, {"totals", score_totals_json(totals)}};
   if (scores_out) *scores_out = std::move(scores);
   if (totals_out) *totals_out = totals;
   return out;

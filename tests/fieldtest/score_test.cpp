@@ -144,6 +144,17 @@ TEST(Score, PositionErrorAgainstTheReferenceAfterOnset) {
     trace.position.emplace_back(trace.t[i] + (trace.t[i] >= 5 ? trace.t[i] - 4 : 0), 0, 0);
   const CaseScore s = score_case("ref", labels, trace, &reference, {});
   EXPECT_DOUBLE_EQ(*s.position_error_p95_m, 5.0);  // nearest rank of 5 values: the 5th
+  ScoreOptions short_window;
+  short_window.error_window_s = 3.0;  // t = 5, 6, 7: errors 1, 2, 3 m
+  EXPECT_DOUBLE_EQ(*score_case("ref", labels, trace, &reference, short_window).position_error_p95_m, 3.0);
+  // No offset before the onset: aligned = as is.
+  EXPECT_DOUBLE_EQ(*s.position_error_p95_aligned_m, 5.0);
+  // A constant offset of 2 m in z everywhere: the aligned error is the one without it.
+  DetectorTrace shifted = trace;
+  for (auto& p : shifted.position) p.z() += 2.0;
+  const CaseScore t = score_case("ref", labels, shifted, &reference, {});
+  EXPECT_DOUBLE_EQ(*t.position_error_p95_m, std::hypot(5.0, 2.0));
+  EXPECT_DOUBLE_EQ(*t.position_error_p95_aligned_m, 5.0);
   DetectorTrace blind = trace_of({1, 1, 2});
   EXPECT_THROW(score_case("blind", labels, blind, &reference, {}), InputError);
 }

@@ -527,6 +527,11 @@ def test_inject_and_score_match_the_cli(tmp_path):
             "--json", tmp_path / "scores.json")
     assert scores == json.loads((tmp_path / "scores.json").read_text())
     assert scores["cases"][0]["detected"] is True
+    assert scores["error_window_s"] == 10.0
+    assert copterhealth.score(tmp_path / "py.labels.json", tmp_path / "eval" / "flight.csv",
+                              error_window=4.0)["error_window_s"] == 4.0
+    with pytest.raises(copterhealth.InputError, match="error_window"):
+        copterhealth.score(tmp_path / "py.labels.json", tmp_path / "eval" / "flight.csv", error_window=0.0)
     with pytest.raises(copterhealth.InputError, match="unknown sensor"):
         copterhealth.inject(path, tmp_path / "bad.ulg", ["lidar.noise:std=1,start=1"])
     assert not (tmp_path / "bad.ulg").exists()

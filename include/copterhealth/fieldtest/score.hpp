@@ -35,6 +35,7 @@ struct ReferenceTrack {
 
 struct ScoreOptions {
   double dwell_s = 0.5;  // a status must hold this long to count as a detection or an alarm
+  double error_window_s = 10.0;  // the position error is taken over this long from the onset
 };
 
 struct FaultScore {
@@ -66,7 +67,10 @@ struct CaseScore {
   std::optional<double> false_alarm_episodes_per_min;
   std::optional<double> brier;             // time-weighted over the airborne rows
   Confusion confusion_s{};
-  std::optional<double> position_error_p95_m;
+  std::optional<double> position_error_p95_m;  // over the error window from the first fault's start
+  // The same with the two frames' offset before the onset removed: the mean of est - reference
+  // over the airborne rows of the error window before the first fault's start.
+  std::optional<double> position_error_p95_aligned_m;
 };
 
 struct ScoreTotals {
@@ -76,7 +80,7 @@ struct ScoreTotals {
   std::optional<double> pre_onset_false_alarm_share;  // pooled over the cases' pre-onset airborne time
   std::optional<double> false_alarm_episodes_per_min;  // pooled likewise
   std::optional<double> brier_mean;
-  std::optional<double> position_error_p95_mean_m;
+  std::optional<double> position_error_p95_mean_m, position_error_p95_aligned_mean_m;
   Confusion confusion_s{};
 };
 
