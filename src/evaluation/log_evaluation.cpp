@@ -390,9 +390,10 @@ bool LogStepAssembler::next(const ImuModel::State& estimate, LogReadings& out) {
     y[kBaroReport] = baro_report_.severity(t, baro > 0);
     y[kMagReport] = mag_report_.severity(t, magnetometer > 0);
   }
-  // Readings known to be stuck measure nothing: only their report row carries them.
+  // A reading that repeats the one before measures nothing new (and stuck ones nothing at
+  // all): only their report row carries them.
   const bool stuck_ok = !settings_.use_reports;
-  if (fixes > 0 && (stuck_ok || !gps_report_.stuck())) {
+  if (fixes > 0 && (stuck_ok || !gps_report_.repeated())) {
     const auto* fix = out.gps = gps_.latest();
     // Positions that drift from their own velocities measure nothing either.
     if (stuck_ok || std::isnan(drift_)) y.segment<3>(kGpsN) = fix->position;
@@ -400,7 +401,7 @@ bool LogStepAssembler::next(const ImuModel::State& estimate, LogReadings& out) {
     if (settings_.use_gps_accuracy && std::isfinite(fix->eph) && fix->eph > 0.0)
       y[kGpsAccuracy] = std::log(fix->eph / calibration_.model.gps_eph_nominal);
   }
-  if (baro > 0 && (stuck_ok || !baro_report_.stuck())) y[kBaroD] = calibration_.baro_offset - baro_.latest()->value;
+  if (baro > 0 && (stuck_ok || !baro_report_.repeated())) y[kBaroD] = calibration_.baro_offset - baro_.latest()->value;
   motors_killed_.advance(t);
   out.motors_killed = motors_killed_.latest() != nullptr && motors_killed_.latest()->value != 0.0;
   attitude_.advance(t);
@@ -409,7 +410,7 @@ bool LogStepAssembler::next(const ImuModel::State& estimate, LogReadings& out) {
     out.autopilot_roll = a->value[0];
     out.autopilot_pitch = a->value[1];
   }
-  if (magnetometer > 0 && (stuck_ok || !mag_report_.stuck())) {
+  if (magnetometer > 0 && (stuck_ok || !mag_report_.repeated())) {
     // Tilt compensation with the autopilot's roll and pitch when logged (its attitude comes from
     // the full-rate IMU), else with our estimate.
     double roll = estimate[kRoll], pitch = estimate[kPitch];
@@ -541,6 +542,7 @@ const TestRatios& LogFilter::step(const LogReadings& readings, const std::string
   if (readings.gps != nullptr && settings_.gps_noise_from_receiver)
     model.set_gps_accuracy(readings.gps->eph, readings.gps->epv, readings.gps->sacc);
   model.set_input_noise(readings.accel_noise, readings.gyro_noise);
+  model.set_speed(imm_.mean().segment<2>(kVn).norm());
   model.set_step_length(settings_.noise_scales_with_step ? readings.u.dt : model.settings().nominal_dt);
 
   // Test ratios against the fused estimate's one-step prediction (the EKF's own, healthy mode),

@@ -64,8 +64,11 @@ struct NumericSetting {
   bool lowest_allowed;  // ... itself allowed (>=) or not (>)
   double highest = std::numeric_limits<double>::infinity();  // the largest allowed
   const char* unit = "";
+  bool integer = false;  // a count: whole numbers only
 
-  bool allows(double v) const { return (lowest_allowed ? v >= lowest : v > lowest) && v <= highest; }
+  bool allows(double v) const {
+    return (lowest_allowed ? v >= lowest : v > lowest) && v <= highest && (!integer || v == std::floor(v));
+  }
   std::string requirement() const {
     auto number = [](double v) {
       char text[32];
@@ -75,6 +78,7 @@ struct NumericSetting {
     std::string text = std::string(lowest_allowed ? ">= " : "> ") + number(lowest);
     if (std::isfinite(highest))
       text = "in " + std::string(lowest_allowed ? "[" : "(") + number(lowest) + ", " + number(highest) + "]";
+    if (integer) text = "an integer " + text;
     return *unit ? text + " [" + unit + "]" : text;
   }
 };
@@ -97,6 +101,7 @@ const std::map<std::string, NumericSetting>& numeric_settings() {
       COPTERHEALTH_MODEL_KEY(gps_vertical_std, 0.0, false, "m"),
       COPTERHEALTH_MODEL_KEY(gps_velocity_std, 0.0, false, "m/s"),
       COPTERHEALTH_MODEL_KEY(baro_std, 0.0, false, "m"),
+      COPTERHEALTH_MODEL_KEY(baro_static_pressure_coefficient, 0.0, true, ""),
       COPTERHEALTH_MODEL_KEY(heading_std, 0.0, false, "rad"),
       COPTERHEALTH_MODEL_KEY(gps_position_anomaly_variance, 0.0, true, "m^2"),
       COPTERHEALTH_MODEL_KEY(gps_velocity_anomaly_variance, 0.0, true, "(m/s)^2"),
@@ -128,6 +133,30 @@ const std::map<std::string, NumericSetting>& numeric_settings() {
         },
         0.0, false, 180.0, "deg"}},
       {"envelope.hold", {[](LogEvaluationSettings& s, double v) { s.envelope.hold = v; }, 0.0, true, kInfinity, "s"}},
+      {"envelope.tilt_time", {[](LogEvaluationSettings& s, double v) { s.envelope.tilt_time = v; }, 0.0, true, kInfinity, "s"}},
+      {"envelope.free_fall", {[](LogEvaluationSettings& s, double v) { s.envelope.free_fall = v; }, 0.0, true, kInfinity, "m/s^2"}},
+      {"envelope.free_fall_time",
+       {[](LogEvaluationSettings& s, double v) { s.envelope.free_fall_time = v; }, 0.0, true, kInfinity, "s"}},
+      {"envelope.impact", {[](LogEvaluationSettings& s, double v) { s.envelope.impact = v; }, 0.0, false, kInfinity, "m/s^2"}},
+      {"envelope.impact_window",
+       {[](LogEvaluationSettings& s, double v) { s.envelope.impact_window = v; }, 0.0, false, kInfinity, "s"}},
+      {"reports.timeout_min", {[](LogEvaluationSettings& s, double v) { s.reports.timeout_min = v; }, 0.0, false, kInfinity, "s"}},
+      {"reports.timeout_intervals",
+       {[](LogEvaluationSettings& s, double v) { s.reports.timeout_intervals = v; }, 0.0, false}},
+      {"reports.nominal_intervals",
+       {[](LogEvaluationSettings& s, double v) { s.reports.nominal_intervals = int(v); }, 1.0, true, 1e6, "", true}},
+      {"reports.stuck_readings",
+       {[](LogEvaluationSettings& s, double v) { s.reports.stuck_readings = int(v); }, 2.0, true, 1e6, "", true}},
+      {"reports.stuck_min_s", {[](LogEvaluationSettings& s, double v) { s.reports.stuck_min_s = v; }, 0.0, true, kInfinity, "s"}},
+      {"receiver.jamming_indicator",
+       {[](LogEvaluationSettings& s, double v) { s.receiver.jamming_indicator = v; }, 0.0, true}},
+      {"receiver.jamming_state", {[](LogEvaluationSettings& s, double v) { s.receiver.jamming_state = v; }, 0.0, false}},
+      {"receiver.noise_factor", {[](LogEvaluationSettings& s, double v) { s.receiver.noise_factor = v; }, 0.0, false}},
+      {"receiver.noise_reports",
+       {[](LogEvaluationSettings& s, double v) { s.receiver.noise_reports = int(v); }, 1.0, true, 1e6, "", true}},
+      {"receiver.drift_window",
+       {[](LogEvaluationSettings& s, double v) { s.receiver.drift_window = v; }, 0.0, false, kInfinity, "s"}},
+      {"receiver.drift_factor", {[](LogEvaluationSettings& s, double v) { s.receiver.drift_factor = v; }, 0.0, false}},
       {"input_noise_time",
        {[](LogEvaluationSettings& s, double v) { s.input_noise_time = v; }, 0.0, false, kInfinity, "s"}},
       {"gates.gps_position", {[](LogEvaluationSettings& s, double v) { s.gates.gps_position = v; }, 0.0, false}},
@@ -301,6 +330,19 @@ nlohmann::json to_json(const evaluation::LogSummary& summary, const LogEvaluatio
           {"impact_window", settings.envelope.impact_window},
           {"motors_killed", settings.envelope.motors_killed},
           {"hold", settings.envelope.hold}}},
+        {"reports",
+         {{"timeout_min", settings.reports.timeout_min},
+          {"timeout_intervals", settings.reports.timeout_intervals},
+          {"nominal_intervals", settings.reports.nominal_intervals},
+          {"stuck_readings", settings.reports.stuck_readings},
+          {"stuck_min_s", settings.reports.stuck_min_s}}},
+        {"receiver",
+         {{"jamming_indicator", settings.receiver.jamming_indicator},
+          {"jamming_state", settings.receiver.jamming_state},
+          {"noise_factor", settings.receiver.noise_factor},
+          {"noise_reports", settings.receiver.noise_reports},
+          {"drift_window", settings.receiver.drift_window},
+          {"drift_factor", settings.receiver.drift_factor}}},
         {"mag_reference_samples", settings.mag_reference_samples},
         {"policy", std::string(hybrid::to_string(settings.imm.policy))},
         {"recognition_threshold", settings.imm.recognition_threshold},
@@ -322,6 +364,7 @@ nlohmann::json to_json(const evaluation::LogSummary& summary, const LogEvaluatio
           {"gps_vertical_std", m.gps_vertical_std},
           {"gps_velocity_std", m.gps_velocity_std},
           {"baro_std", m.baro_std},
+          {"baro_static_pressure_coefficient", m.baro_static_pressure_coefficient},
           {"heading_std", m.heading_std},
           {"gps_position_anomaly_variance", m.gps_position_anomaly_variance},
           {"gps_velocity_anomaly_variance", m.gps_velocity_anomaly_variance},

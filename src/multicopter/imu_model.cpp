@@ -149,6 +149,12 @@ void ImuModel::set_gps_accuracy(double eph, double epv, double sacc) {
   }
 }
 
+void ImuModel::set_speed(double horizontal_speed) {
+  const auto& s = settings_;
+  const double error = s.baro_static_pressure_coefficient * horizontal_speed * horizontal_speed / (2.0 * s.g);
+  for (auto& observation : observations_) observation.R(kBaroD, kBaroD) = s.baro_std * s.baro_std + error * error;
+}
+
 ImuModel::ImuModel(const ImuModelSettings& settings) : settings_(settings) {
   process_noise_ = process_noise_for(settings.nominal_dt);
 

@@ -242,6 +242,7 @@ TEST(ReportMonitor, ReadingsThatStopOrRepeatAreReportedWithTheirSeverity) {
   // Identical readings from 5 s at 10 Hz: stuck once they number 5 and span 1 s (at 6.0 s).
   for (t = 5.0; t < 5.95; t += 0.1) {
     monitor.reading(t, t > 5.05);
+    EXPECT_EQ(monitor.repeated(), t > 5.05) << t;  // left out of the update from the first repeat
     EXPECT_FALSE(monitor.stuck()) << t;
     EXPECT_TRUE(std::isnan(monitor.severity(t, true))) << t;
   }
@@ -250,6 +251,7 @@ TEST(ReportMonitor, ReadingsThatStopOrRepeatAreReportedWithTheirSeverity) {
   EXPECT_NEAR(monitor.severity(6.0, true), 1.0 + std::log(11.0 / 5.0), 1e-12);  // 11 in a row
   monitor.reading(6.1, false);
   EXPECT_FALSE(monitor.stuck());
+  EXPECT_FALSE(monitor.repeated());
 }
 
 TEST(ReceiverMonitor, EveryCheckFailsAboveItsLimitWithTheLargestRatio) {
@@ -391,7 +393,9 @@ TEST(LogSettings, ImpossibleValuesAreRefusedNamingTheKey) {
       "model.initial_healthy_probability=0", "model.initial_healthy_probability=1.5",
       "estimator.recognition_threshold=0", "estimator.recognition_threshold=2", "gates.baro=0",
       "declination_deg=181", "mag_reference_samples=0", "use_mag_strength=2", "health.region=sphere",
-      "health.centre=mission", "estimator.policy=ignore", "health.eps=nan", "health.eps=1e999", "health.eps="};
+      "health.centre=mission", "estimator.policy=ignore", "health.eps=nan", "health.eps=1e999", "health.eps=",
+      "reports.stuck_readings=2.5", "reports.stuck_readings=1", "reports.timeout_min=0", "receiver.drift_window=0",
+      "receiver.noise_reports=0", "envelope.impact=0", "model.baro_static_pressure_coefficient=-0.1"};
   for (const std::string& assignment : refused) {
     LogEvaluationSettings settings;
     try {
@@ -403,11 +407,14 @@ TEST(LogSettings, ImpossibleValuesAreRefusedNamingTheKey) {
   }
   LogEvaluationSettings settings;
   for (const char* accepted : {"health.eps=5", "max_step=1e-4", "model.accel_noise=0", "setpoint_max_age=0",
-                               "model.initial_healthy_probability=1", "declination_deg=-180", "health.centre=autopilot"})
+                               "model.initial_healthy_probability=1", "declination_deg=-180", "health.centre=autopilot",
+                               "reports.stuck_readings=3", "receiver.drift_factor=3", "envelope.free_fall_time=0"})
     EXPECT_NO_THROW(io::apply_log_setting(settings, accepted)) << accepted;
   EXPECT_EQ(settings.health_set.eps, 5.0);
   EXPECT_EQ(settings.max_step, 1e-4);
   EXPECT_EQ(settings.health_set.centre, health::CentreSource::autopilot);
+  EXPECT_EQ(settings.reports.stuck_readings, 3);
+  EXPECT_EQ(settings.receiver.drift_factor, 3.0);
   EXPECT_FALSE(settings.input_noise_from_log);  // setting a noise turns its estimate from the log off
 }
 

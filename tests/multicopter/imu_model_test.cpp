@@ -243,6 +243,22 @@ TEST(ImuModel, GpsNoiseIsTheReceiversAccuracyWhenWorseThanNominal) {
   EXPECT_DOUBLE_EQ(model.observation(kGpsAnomaly).anomaly_variance[kGpsN], s.gps_position_anomaly_variance);
 }
 
+TEST(ImuModel, BarometerNoiseGrowsWithTheDynamicPressure) {
+  // At 10 m/s the dynamic pressure is rho v^2 / 2, i.e. v^2 / (2 g) = 5.0986 m of air column;
+  // k = 0.5 of it is a static-pressure error of std 2.549 m, added in quadrature to 1.2 m.
+  ImuModel model;
+  const ImuModelSettings s;
+  ASSERT_EQ(s.baro_static_pressure_coefficient, 0.5);
+  model.set_speed(10.0);
+  const double error = 0.5 * 100.0 / (2.0 * 9.80665);
+  for (int mode = 0; mode < ImuModel::kModeCount; ++mode) {
+    EXPECT_NEAR(model.observation(mode).R(kBaroD, kBaroD), 1.44 + error * error, 1e-12) << mode;
+    EXPECT_DOUBLE_EQ(model.observation(mode).R(kGpsD, kGpsD), s.gps_vertical_std * s.gps_vertical_std) << mode;
+  }
+  model.set_speed(0.0);
+  EXPECT_DOUBLE_EQ(model.observation(0).R(kBaroD, kBaroD), s.baro_std * s.baro_std);
+}
+
 TEST(ImuModel, ProcessNoiseFollowsTheStepLengthItIsSetFor) {
   // A held input sample with error e moves v by e dt: variance (sigma dt)^2, quadratic in dt;
   // the position and bias random walks are linear in dt. Checked against a Monte Carlo of the

@@ -334,10 +334,13 @@ class ReportMonitor {
   /// What the readings up to step time t show: a severity >= 1 (1 + ln of how far a check is
   /// exceeded), NaN when nothing. A stopped sensor is reported once per nominal interval.
   double severity(double t, bool reading_this_step);
-  /// Whether the last readings are stuck (the repeat check fails): they carry no measurement.
+  /// Whether the last readings are stuck (the repeat check fails).
   bool stuck() const {
     return identical_run_ >= checks_->stuck_readings && last_t_ - run_start_t_ >= checks_->stuck_min_s;
   }
+  /// Whether the last reading repeats the one before it: it carries no new measurement, stuck
+  /// or not yet (fusing it again would count one measurement twice).
+  bool repeated() const { return identical_run_ > 1; }
 
  private:
   const ReportChecks* checks_;

@@ -89,6 +89,11 @@ struct ImuModelSettings {
   double gps_vertical_std = 1.0;      // [m]
   double gps_velocity_std = 0.3;      // [m/s]
   double baro_std = 1.2;              // [m]
+  /// The static-pressure error of the barometer at speed, as a fraction k of the dynamic
+  /// pressure: its std at horizontal speed v gains k v^2 / (2 g) metres (set_speed). PX4 can
+  /// compensate the error inside its EKF (EKF2_PCOEF_*, fitted per airframe, documented range
+  /// -0.5 to 0.5); the logged barometer is uncompensated, and k is the range's bound (ours).
+  double baro_static_pressure_coefficient = 0.5;
   double heading_std = 0.2;           // [rad]
   // Anomaly variances V added to the suspect rows (policies inflate and discard).
   double gps_position_anomaly_variance = 9.0;   // [m^2]
@@ -160,6 +165,9 @@ class ImuModel {
   /// R of the GPS rows in every mode from the receiver's reported accuracy (standard
   /// deviations; NaN: none): max(nominal, reported) per row. The nominal stds are the settings'.
   void set_gps_accuracy(double eph, double epv, double sacc);
+  /// R of the barometer row in every mode for a horizontal speed [m/s]: baro_std^2 + (k v^2 /
+  /// (2 g))^2, k = baro_static_pressure_coefficient (the ground speed stands for the airspeed).
+  void set_speed(double horizontal_speed);
   /// V of `row` in every mode that suspects it (the anomaly variance the inflate and discard
   /// policies add), until set again; and the settings' value of it (0 for a row no mode suspects).
   void set_anomaly_variance(int row, double variance);
