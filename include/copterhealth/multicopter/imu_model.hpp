@@ -97,10 +97,13 @@ struct ImuModelSettings {
   double heading_std = 0.2;           // [rad]
   // Anomaly variances V added to the suspect rows (policies inflate and discard).
   double gps_position_anomaly_variance = 9.0;   // [m^2]
-  /// [(m/s)^2] a good fix in the GPS anomaly mode speaks for healthy by sqrt((S + V) / S) per
-  /// row: with 4 (m/s)^2 against R = 0.09 the three velocity rows alone made that 300 per fix,
-  /// which outweighed a failed receiver check.
-  double gps_velocity_anomaly_variance = 1.0;
+  /// [(m/s)^2] small: a receiver's Doppler velocity does not share the errors of its position
+  /// solution, so the GPS anomaly mode keeps it at 90% of its weight (R = 0.09) and navigates
+  /// on it; a velocity that is itself off gets its V from the data (the evaluation's estimate of
+  /// V). A large floor also let every good fix speak for healthy by sqrt((S + V) / S) per row:
+  /// with 4 (m/s)^2 the three velocity rows made that 300 per fix, which outweighed a failed
+  /// receiver check.
+  double gps_velocity_anomaly_variance = 0.01;
   double baro_anomaly_variance = 25.0;          // [m^2]
   double compass_anomaly_variance = 1.0;        // [rad^2]
   // Magnetic field strength row: y = |B| / B_ref - 1 (dimensionless).
