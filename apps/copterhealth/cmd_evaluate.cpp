@@ -77,9 +77,9 @@ int evaluate_log(const EvaluateOptions& options) {
   }
   std::fprintf(stderr,
                "copterhealth evaluate: %ld steps, t = %.1f .. %.1f s -> %s\n"
-               "  recognised: %snone %.1f%%; mean H %.3f\n",
+               "  recognised: %snone %.1f%%; mean H %.3f\n  %s\n",
                summary.steps, summary.t_start, summary.t_end, options.out.c_str(), recognised.c_str(),
-               100 * summary.time_fraction_recognised[0], summary.mean_H);
+               100 * summary.time_fraction_recognised[0], summary.mean_H, io::step_time_text(summary.step_time).c_str());
   if (options.figures) {
     std::fprintf(stderr, "copterhealth evaluate: drawing figures and report.html ...\n");
     if (make_figures_and_report(out.string(), "log_report.py"))
@@ -123,8 +123,8 @@ int evaluate_steps(const EvaluateOptions& options) {
   io::write_interval_health_csv((std::filesystem::path(options.out) / "interval_health.csv").string(),
                                 estimator->evaluation().interval_health);
   created->keep();
-  std::fprintf(stderr, "copterhealth evaluate: %ld steps with %s -> %s\n", flight.rows_read(),
-               options.estimator.c_str(), options.out.c_str());
+  std::fprintf(stderr, "copterhealth evaluate: %ld steps with %s -> %s\n  %s\n", flight.rows_read(),
+               options.estimator.c_str(), options.out.c_str(), io::step_time_text(estimator->step_time()).c_str());
   return kExitOk;
 }
 

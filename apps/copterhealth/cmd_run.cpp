@@ -34,15 +34,15 @@ std::string cell(const std::optional<double>& value, double scale = 1.0, int pre
 }
 
 void print_summary(const std::vector<evaluation::EstimatorFlight>& flights) {
-  std::printf("\n%-14s %9s %9s %9s %9s %9s %9s %9s %10s\n", "estimator", "RMSE [m]", "accuracy", "false al.",
-              "no mode", "Brier H", "Brier 0/1", "mean H", "us/cycle");
+  std::printf("\n%-14s %9s %9s %9s %9s %9s %9s %9s %10s %10s\n", "estimator", "RMSE [m]", "accuracy", "false al.",
+              "no mode", "Brier H", "Brier 0/1", "mean H", "us/cycle", "RT margin");
   for (const auto& flight : flights) {
     const auto& m = *flight.metrics;
-    std::printf("%-14s %9.3f %9s %9s %9s %9.4f %9.4f %9s %10.1f\n", flight.estimator.c_str(), m.position_rmse,
+    std::printf("%-14s %9.3f %9s %9s %9s %9.4f %9.4f %9s %10.1f %9.0fx\n", flight.estimator.c_str(), m.position_rmse,
                 cell(m.identification_accuracy).c_str(), cell(m.false_alarm_rate).c_str(),
                 cell(m.no_mode_share).c_str(), m.brier, m.brier_threshold,
                 cell(flight.summary.mean_H).c_str(),
-                flight.seconds_per_cycle * 1e6);
+                flight.seconds_per_cycle * 1e6, flight.step_time.realtime_margin);
   }
 }
 
@@ -80,6 +80,7 @@ int run(const RunOptions& options) {
     nlohmann::json entry = io::to_json(*flight.metrics);
     entry["mean_H"] = flight.summary.mean_H;
     entry["time_per_cycle_us"] = flight.seconds_per_cycle * 1e6;
+    io::add_step_time(entry, flight.step_time);
     metrics["estimators"][name] = entry;
     std::fprintf(stderr, " done in %.2f s\n",
                  std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());

@@ -19,7 +19,9 @@ class TimedObserver final : public Observer {
   void reset(const State& x, const StateCovariance& P) override { inner_.reset(x, P); }
   const State& step(const ObserverInput& input) override {
     const auto start = std::chrono::steady_clock::now();
+    step_timer.start();
     const State& estimate = inner_.step(input);
+    step_timer.stop();
     elapsed_ += std::chrono::steady_clock::now() - start;
     ++steps_;
     return estimate;
@@ -28,6 +30,7 @@ class TimedObserver final : public Observer {
   double seconds_per_step() const {
     return steps_ ? std::chrono::duration<double>(elapsed_).count() / static_cast<double>(steps_) : 0.0;
   }
+  StepTimer step_timer;  // the observer's step, to which the caller adds the step's H
 
  private:
   Observer& inner_;
@@ -45,7 +48,10 @@ EstimatorFlight fly_and_evaluate(const Scenario& scenario, std::uint64_t seed, c
   EstimateSnapshot estimate;
   simulate(scenario, seed, timed, [&](const StepRecord& step, const Observer& in_loop) {
     in_loop.snapshot(estimate);
+    timed.step_timer.start();
     const HealthOfStep health = evaluator.add(step, estimate);
+    timed.step_timer.stop();
+    timed.step_timer.record();
     if (sink) sink(step, estimate, health);
   });
   FlightEvaluation evaluation = evaluator.evaluation();
@@ -55,6 +61,7 @@ EstimatorFlight fly_and_evaluate(const Scenario& scenario, std::uint64_t seed, c
   flight.summary = evaluation.summary;
   flight.interval_health = std::move(evaluation.interval_health);
   flight.seconds_per_cycle = timed.seconds_per_step();
+  flight.step_time = timed.step_timer.summary(scenario.T);
   return flight;
 }
 

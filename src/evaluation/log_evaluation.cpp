@@ -627,6 +627,8 @@ LogEvaluation evaluate_recorded_flight(const RecordedFlight& flight, const LogEv
   EnvelopeMonitor envelope(calibration.envelope);
   LogStep step;
   LogReadings readings;
+  StepTimer timer;  // a step's cost: from assembling its readings to its H
+  timer.start();
   while (assembler.next(filter.mean(), readings)) {
     // The envelope first (the tilt of the autopilot, else of the last estimate): outside it the
     // model does not hold, and the filter is held where it was.
@@ -663,6 +665,8 @@ LogEvaluation evaluate_recorded_flight(const RecordedFlight& flight, const LogEv
     evaluated.statuses = &statuses;
     evaluated.centre = step.reference;
     const HealthOfStep health = evaluator.add(evaluated);
+    timer.stop();
+    timer.record();
     step.H = health.H;
     step.H_threshold = health.H_threshold;
     on_step(step);
@@ -675,7 +679,9 @@ LogEvaluation evaluate_recorded_flight(const RecordedFlight& flight, const LogEv
       summary.max_test_ratio[r] = std::max(summary.max_test_ratio[r], ratios[r]);
     }
     ++step.k;
+    timer.start();
   }
+  summary.step_time = timer.summary(summary.nominal_dt);
 
   FlightEvaluation evaluation = evaluator.evaluation();
   summary.steps = evaluation.summary.steps;

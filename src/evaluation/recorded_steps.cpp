@@ -57,10 +57,14 @@ HealthOfStep RecordedStepEstimator::add(const multicopter::StepRecord& step) {
       if (std::isnan(start[i])) start[i] = scenario_.initial_state[i];
     observer_->reset(start, scenario_.measurement_std.variances().asDiagonal().toDenseMatrix());
   }
+  timer_.start();
   observer_->step({step.u, step.y, step.truth});
   observer_->snapshot(estimate_);
   ++steps_;
-  return evaluator_.add(step, estimate_);
+  const HealthOfStep health = evaluator_.add(step, estimate_);
+  timer_.stop();
+  timer_.record();
+  return health;
 }
 
 }  // namespace copterhealth::evaluation

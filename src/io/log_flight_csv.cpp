@@ -381,6 +381,7 @@ nlohmann::json to_json(const evaluation::LogSummary& summary, const LogEvaluatio
           {"gps_accuracy_anomaly_variance", m.gps_accuracy_anomaly_variance},
           {"report_std", m.report_std},
           {"report_anomaly_variance", m.report_anomaly_variance}}}}}};
+  add_step_time(document, summary.step_time);
   return document;
 }
 

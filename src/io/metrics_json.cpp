@@ -1,5 +1,8 @@
 #include "copterhealth/io/metrics_json.hpp"
 
+#include <cmath>
+#include <cstdio>
+
 #include "copterhealth/io/text_file.hpp"
 #include "copterhealth/multicopter/health_status.hpp"
 
@@ -70,6 +73,23 @@ json statuses_json() {
     statuses.push_back({{"id", static_cast<int>(info.status)}, {"name", std::string(info.name)},
                         {"title", std::string(info.title)}, {"colour", std::string(info.colour)}});
   return statuses;
+}
+
+void add_step_time(json& document, const StepTimeSummary& step_time) {
+  // To the nanosecond: the clock's differences carry rounding noise below it.
+  const auto ns = [](double us) { return std::round(us * 1e3) / 1e3; };
+  document["step_time_us"] = {{"p50", ns(step_time.p50)},
+                              {"p99", ns(step_time.p99)},
+                              {"p999", ns(step_time.p999)},
+                              {"max", ns(step_time.max)}};
+  document["realtime_margin"] = step_time.realtime_margin;
+}
+
+std::string step_time_text(const StepTimeSummary& step_time) {
+  char text[160];
+  std::snprintf(text, sizeof text, "real-time margin %.0fx (p99.9 %.1f us, max %.1f us, step %.3g ms)",
+                step_time.realtime_margin, step_time.p999, step_time.max, step_time.sample_period * 1e3);
+  return text;
 }
 
 void write_json_file(const std::string& path, const json& document) {

@@ -323,6 +323,14 @@ TEST(EvaluateUlog, CleanMissionIsJudgedHealthyMostOfTheTime) {
   ASSERT_NE(at, std::string::npos) << summary;
   EXPECT_GT(std::stod(summary.substr(at + 10)), 0.8) << summary;
   EXPECT_NEAR(last_time(csv), 5120.45, 0.05);  // the last sensor_combined sample
+  // Every step's cost on record: the distribution and the margin against the 0.11 s IMU step
+  // (a few hundred microseconds per step at most, even under a sanitizer: a margin above 1).
+  for (const char* key : {"\"step_time_us\"", "\"p50\"", "\"p99\"", "\"p999\"", "\"max\""})
+    EXPECT_NE(summary.find(key), std::string::npos) << key;
+  const auto margin = summary.find("\"realtime_margin\":");
+  ASSERT_NE(margin, std::string::npos);
+  EXPECT_GT(std::stod(summary.substr(margin + 18)), 1.0);
+  EXPECT_NE(result.output.find("real-time margin"), std::string::npos) << result.output;
 }
 
 TEST(EvaluateUlog, LogCutInTheMiddleIsEvaluatedUpToTheCut) {

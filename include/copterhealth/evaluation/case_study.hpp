@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "copterhealth/core/step_time.hpp"
 #include "copterhealth/evaluation/estimators.hpp"
 #include "copterhealth/evaluation/flight_evaluation.hpp"
 #include "copterhealth/health/interval_health.hpp"
@@ -21,6 +22,8 @@ struct EstimatorFlight {
   FlightSummary summary;
   std::vector<health::IntervalHealth> interval_health;  // eq. (15) windows
   double seconds_per_cycle = 0.0;  // wall-clock time of the observer's step, mean over the flight
+  /// The CPU time of each step's estimate and H, against the scenario's T.
+  StepTimeSummary step_time;
 };
 
 /// Sees every evaluated step (to write flight.csv).

@@ -22,6 +22,7 @@
 #include <string_view>
 #include <vector>
 
+#include "copterhealth/core/step_time.hpp"
 #include "copterhealth/evaluation/flight_evaluation.hpp"
 #include "copterhealth/health/health_set.hpp"
 #include "copterhealth/hybrid/imm.hpp"
@@ -503,6 +504,8 @@ struct LogSummary {
   TestRatios fraction_test_ratio_above_1{};
   std::string reference_sources;                      // e.g. "SSS 80%, AAA 20%"
   std::vector<std::string> notes;
+  /// The CPU time of each step (readings, envelope, filter, H), against the nominal IMU step.
+  StepTimeSummary step_time;
 };
 
 struct LogEvaluation {

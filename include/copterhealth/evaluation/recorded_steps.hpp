@@ -8,6 +8,7 @@
 #include <optional>
 #include <string>
 
+#include "copterhealth/core/step_time.hpp"
 #include "copterhealth/evaluation/flight_evaluation.hpp"
 #include "copterhealth/multicopter/observer.hpp"
 #include "copterhealth/multicopter/scenario.hpp"
@@ -54,6 +55,8 @@ class RecordedStepEstimator {
   /// The evaluation of the steps so far (ground-truth metrics only with truth).
   FlightEvaluation evaluation() const { return evaluator_.evaluation(); }
   long steps() const { return steps_; }
+  /// The CPU time of each step's estimate and H so far, against the scenario's T.
+  StepTimeSummary step_time() const { return timer_.summary(scenario_.T); }
 
  private:
   multicopter::Scenario scenario_;
@@ -61,6 +64,7 @@ class RecordedStepEstimator {
   FlightEvaluator evaluator_;
   multicopter::EstimateSnapshot estimate_;
   long steps_ = 0;
+  StepTimer timer_;
 };
 
 }  // namespace copterhealth::evaluation

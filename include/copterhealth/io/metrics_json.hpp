@@ -6,6 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "copterhealth/core/step_time.hpp"
 #include "copterhealth/evaluation/metrics.hpp"
 
 namespace copterhealth::io {
@@ -18,6 +19,12 @@ nlohmann::json to_json(const std::vector<evaluation::Interval>& intervals);
 /// (the key "statuses": id, name, title and colour of each, for the reports' legends).
 nlohmann::json status_names_json();
 nlohmann::json statuses_json();
+
+/// A flight's step costs into `document`: "step_time_us" {p50, p99, p999, max} and
+/// "realtime_margin" (the sample period over the 99.9th percentile; docs/formats.md).
+void add_step_time(nlohmann::json& document, const StepTimeSummary& step_time);
+/// The line the CLI prints of it: "real-time margin 120x (p99.9 33.1 us, max 80.2 us, step 4 ms)".
+std::string step_time_text(const StepTimeSummary& step_time);
 
 /// Write `document` atomically, indented, numbers round-trip exact.
 void write_json_file(const std::string& path, const nlohmann::json& document);
