@@ -42,13 +42,14 @@ int evaluate_log(const EvaluateOptions& options) {
   settings.imm = evaluation::log_estimator_options(options.estimator);
   for (const auto& assignment : options.sets) io::apply_log_setting(settings, assignment);
 
+  // The output directory first (a refused or failed run removes it again, if it made it).
+  const std::filesystem::path out(options.out);
+  io::CreatedDirectoryGuard created(out);
   std::fprintf(stderr, "copterhealth evaluate: reading %s ...\n", options.input.c_str());
   const io::OpenedFlight opened = io::open_recorded_flight(options.input, {options.compass});
   const multicopter::RecordedFlight& flight = opened.log();
   for (const auto& note : opened.notes()) std::fprintf(stderr, "  %s\n", note.c_str());
 
-  const std::filesystem::path out(options.out);
-  std::filesystem::create_directories(out);
   io::AtomicOutputFile flight_csv(out / "flight.csv");
   io::write_log_flight_header(flight_csv.stream());
   const std::size_t total = flight.imu.size();
@@ -67,6 +68,7 @@ int evaluate_log(const EvaluateOptions& options) {
   document["input"] = std::filesystem::path(options.input).filename().string();
   document["estimator"] = options.estimator;
   io::write_json_file((out / "summary.json").string(), document);
+  created.keep();
   std::string recognised;
   for (int verdict = 1; verdict < multicopter::kVerdictCount; ++verdict) {
     const auto& info = multicopter::verdict_info(verdict);

@@ -5,6 +5,7 @@
 #include <limits>
 #include <mutex>
 #include <stdexcept>
+#include <system_error>
 #include <thread>
 
 #include <boost/math/distributions/students_t.hpp>
@@ -193,7 +194,17 @@ std::vector<RunResult> run_campaign(const CampaignSpec& spec, std::size_t first,
     }
   };
   std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
+  for (int t = 1; t < threads; ++t) {
+    try {
+      pool.emplace_back(worker);
+    } catch (const std::system_error& e) {  // no thread to be had (memory, a process limit)
+      next = end;
+      for (auto& thread : pool) thread.join();
+      throw InputError("", 0, "--threads",
+                       "cannot start thread " + std::to_string(t + 1) + " of " + std::to_string(threads) + ": " +
+                           e.what() + "; ask for fewer");
+    }
+  }
   worker();
   for (auto& thread : pool) thread.join();
   if (error) std::rethrow_exception(error);

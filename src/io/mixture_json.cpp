@@ -118,6 +118,8 @@ MixtureInput mixture_from_json(const nlohmann::json& document, const std::string
     component.weight = check.number(components[j]["weight"], field + ".weight");
     if (component.weight < 0.0) check.refuse(field + ".weight", "negative: " + format_number(component.weight));
     component.mean = check.vector3(components[j]["mean"], field + ".mean");
+    if (!(component.mean - input.center).allFinite())
+      check.refuse(field + ".mean", "its distance from the center overflows a double");
     component.cov = check.covariance(components[j]["cov"], field + ".cov");
     weight_sum += component.weight;
     input.components.push_back(component);

@@ -24,6 +24,10 @@ std::string read_text_file(const std::string& path) {
 }
 
 AtomicOutputFile::AtomicOutputFile(std::filesystem::path path) : path_(std::move(path)) {
+  if (path_.empty()) throw InputError("", 0, "--out", "an empty output path");
+  std::error_code error;
+  if (std::filesystem::is_directory(path_, error))
+    throw InputError(path_.string(), 0, "", "is a directory; expected the name of an output file");
   // Unique per process and object, so parallel writers to one directory do not collide.
   temporary_ = path_;
   temporary_ += ".tmp-" + std::to_string(::getpid()) + "-" +
@@ -49,13 +53,14 @@ void AtomicOutputFile::commit() {
 }
 
 CreatedDirectoryGuard::CreatedDirectoryGuard(const std::filesystem::path& directory) {
+  if (directory.empty()) throw InputError("", 0, "--out", "an empty output directory");
+  std::error_code error;
   std::filesystem::path top;
-  for (std::filesystem::path p = std::filesystem::absolute(directory); !p.empty() && !std::filesystem::exists(p);
-       p = p.parent_path()) {
+  for (std::filesystem::path p = std::filesystem::absolute(directory, error);
+       !p.empty() && !std::filesystem::exists(p, error); p = p.parent_path()) {
     top = p;
     if (p == p.parent_path()) break;
   }
-  std::error_code error;
   std::filesystem::create_directories(directory, error);
   if (error || !std::filesystem::is_directory(directory))
     throw InputError(directory.string(), 0, "", "cannot create output directory: " + error.message());

@@ -113,9 +113,11 @@ TEST(Px4Flight, BenchLogsWithoutGpsAreRefusedNamingTheMissingTopics) {
     EXPECT_EQ(what.find("magnetometer"), std::string::npos) << what;  // sensor_combined.magnetometer_ga
   }
   REQUIRE_FLIGHTLOG(appended, "px4_fmuv4pro_bench_appended3.ulg");
-  const auto result = testing::run_cli("evaluate --input '" + appended + "' --out /dev/null/x --no-figures");
+  testing::TemporaryDirectory dir;
+  const auto result = testing::run_cli("evaluate --input '" + appended + "' --out '" + dir.file("out") + "' --no-figures");
   EXPECT_EQ(result.exit_code, kExitBadInput) << result.output;
   EXPECT_NE(result.output.find("GPS (vehicle_gps_position or sensor_gps"), std::string::npos) << result.output;
+  EXPECT_FALSE(std::filesystem::exists(dir.file("out")));  // the refused log leaves no directory
 }
 
 // --- the CLI ---------------------------------------------------------------------------------
