@@ -1,5 +1,6 @@
 #include "copterhealth/evaluation/campaign.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <limits>
@@ -50,6 +51,12 @@ std::string SweepPoint::label() const {
 }
 
 std::vector<SweepPoint> sweep_points(const CampaignSpec& spec) {
+  std::size_t count = 1;  // the product, checked before any point is made
+  for (const Sweep& sweep : spec.sweeps) {
+    count *= std::max<std::size_t>(sweep.values.size(), 1);
+    if (count > kMaxSweepPoints)
+      throw InputError("", 0, "--sweep", "more than " + std::to_string(kMaxSweepPoints) + " sweep points, the limit");
+  }
   std::vector<SweepPoint> points(1);
   for (const Sweep& sweep : spec.sweeps) {
     std::vector<SweepPoint> next;
@@ -146,7 +153,11 @@ Aggregate aggregate(const std::vector<double>& values, MetricRange range) {
 }
 
 std::size_t campaign_size(const CampaignSpec& spec) {
-  return sweep_points(spec).size() * static_cast<std::size_t>(spec.runs) * spec.estimators.size();
+  const std::size_t flights = sweep_points(spec).size() * static_cast<std::size_t>(spec.runs) * spec.estimators.size();
+  if (flights > kMaxFlights)
+    throw InputError("", 0, "--runs", std::to_string(flights) + " flights (points x runs x estimators), more than the limit of " +
+                                          std::to_string(kMaxFlights));
+  return flights;
 }
 
 RunResult campaign_flight(const CampaignSpec& spec, std::size_t index) {

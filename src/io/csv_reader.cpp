@@ -1,5 +1,7 @@
 #include "copterhealth/io/csv_reader.hpp"
 
+#include <unordered_set>
+
 #include <algorithm>
 #include <charconv>
 #include <cmath>
@@ -44,11 +46,14 @@ CsvReader::CsvReader(std::istream& in, std::string source, std::vector<std::stri
   if (header.find('\0') != std::string::npos)
     throw InputError(source_, 1, "", "binary data where a CSV header was expected");
   split(header, columns_);
+  if (columns_.size() > kMaxColumns)
+    throw InputError(source_, 1, "", "the header has " + std::to_string(columns_.size()) + " columns, more than the limit of " +
+                                         std::to_string(kMaxColumns));
   for (auto& column : columns_) column = trimmed(column);
+  std::unordered_set<std::string_view> seen;
   for (std::size_t i = 0; i < columns_.size(); ++i) {
     if (columns_[i].empty()) throw InputError(source_, 1, "column " + std::to_string(i + 1), "empty column name");
-    if (std::count(columns_.begin(), columns_.end(), columns_[i]) > 1)
-      throw InputError(source_, 1, columns_[i], "duplicate column");
+    if (!seen.insert(columns_[i]).second) throw InputError(source_, 1, columns_[i], "duplicate column");
     is_text_.push_back(std::find(text_columns.begin(), text_columns.end(), columns_[i]) != text_columns.end());
   }
   numbers_.assign(columns_.size(), std::numeric_limits<double>::quiet_NaN());

@@ -72,7 +72,7 @@ ordered_json labels_json(const FaultLabels& labels) {
 }
 
 FaultLabels read_labels(const std::string& path) {
-  const json j = parse_json_document(read_text_file(path), path);
+  const json j = parse_json_document(read_text_file(path, kSettingsFileLimit), path);
   if (!j.is_object()) throw InputError(path, 0, "", "a labels file is a JSON object");
   FaultLabels labels;
   if (j.contains("source") && j["source"].is_string()) labels.source = j["source"];

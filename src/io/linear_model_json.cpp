@@ -179,7 +179,7 @@ LinearImmProblem parse_linear_model_json(std::string_view text, const std::strin
 }
 
 LinearImmProblem read_linear_model_json(const std::string& path) {
-  return parse_linear_model_json(read_text_file(path), path);
+  return parse_linear_model_json(read_text_file(path, kSettingsFileLimit), path);
 }
 
 MeasurementSeries parse_measurement_csv(std::string_view text, const std::string& source, int measurement_dim) {

@@ -134,7 +134,7 @@ MixtureInput read_mixture_json(const std::string& path) {
     const std::string text{std::istreambuf_iterator<char>(std::cin), std::istreambuf_iterator<char>()};
     return parse_mixture_json(text, "<stdin>");
   }
-  return parse_mixture_json(read_text_file(path), path);
+  return parse_mixture_json(read_text_file(path, kSettingsFileLimit), path);
 }
 
 }  // namespace copterhealth::io

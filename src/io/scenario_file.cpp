@@ -396,6 +396,24 @@ void apply_override(YAML::Node root, const ScenarioOverride& override_) {
   }
 }
 
+/// Refuses a mapping that repeats a key, at any depth (yaml-cpp keeps both, and lookups see the
+/// first only); `path` is the dotted key of `node`.
+void check_unique_keys(const YAML::Node& node, const std::string& source, const std::string& path) {
+  if (node.IsMap()) {
+    std::set<std::string> seen;
+    for (const auto& item : node) {
+      const std::string key = item.first.IsScalar() ? item.first.Scalar() : "";
+      const std::string field = path.empty() ? key : path + "." + key;
+      if (item.first.IsScalar() && !seen.insert(key).second)
+        throw InputError(source, item.first.Mark().line + 1, field, "duplicate key (a scenario gives each key once)");
+      check_unique_keys(item.second, source, field);
+    }
+  } else if (node.IsSequence()) {
+    for (std::size_t i = 0; i < node.size(); ++i)
+      check_unique_keys(node[i], source, path + "[" + std::to_string(i) + "]");
+  }
+}
+
 }  // namespace
 
 Scenario parse_scenario(std::string_view text, const std::string& source) { return parse_scenario(text, source, {}); }
@@ -406,11 +424,15 @@ Scenario parse_scenario(std::string_view text, const std::string& source,
                         const std::vector<ScenarioOverride>& overrides) try {
   YAML::Node root;
   try {
-    root = YAML::Load(std::string(text));
+    const std::vector<YAML::Node> documents = YAML::LoadAll(std::string(text));
+    if (documents.size() > 1)
+      throw InputError(source, documents[1].Mark().line + 1, "", "a second YAML document: a scenario is one document");
+    if (!documents.empty()) root = documents.front();
   } catch (const YAML::ParserException& e) {
     throw InputError(source, e.mark.line + 1, "", "YAML syntax error: " + e.msg);
   }
   if (!root || root.IsNull()) throw InputError(source, 0, "", "empty scenario file");
+  check_unique_keys(root, source, "");
   if (!overrides.empty() && !root.IsMap()) throw InputError(source, 1, "", "expected a mapping");
   for (const auto& override_ : overrides) apply_override(root, override_);
   MapReader map(root, "", source);
@@ -455,7 +477,7 @@ std::string scenario_file_text(const std::string& path) {
   if (!std::filesystem::exists(path, error))
     throw InputError(path, 0, "--scenario",
                      "no built-in scenario of that name (they are " + builtin_scenario_list() + ") and no such file");
-  return read_text_file(path);
+  return read_text_file(path, kSettingsFileLimit);
 }
 
 }  // namespace

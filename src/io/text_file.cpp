@@ -11,16 +11,24 @@
 
 namespace copterhealth::io {
 
-std::string read_text_file(const std::string& path) {
+std::string read_text_file(const std::string& path, std::size_t limit) {
   std::error_code error;
   if (std::filesystem::is_directory(path, error))
     throw InputError(path, 0, "", "is a directory, not a file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path, 0, "", "cannot open file for reading");
-  std::ostringstream text;
-  text << in.rdbuf();
+  std::string text;
+  constexpr std::size_t kChunk = std::size_t{1} << 20;
+  while (in) {
+    const std::size_t size = text.size();
+    text.resize(size + kChunk);
+    in.read(text.data() + size, static_cast<std::streamsize>(kChunk));
+    text.resize(size + static_cast<std::size_t>(in.gcount()));
+    if (text.size() > limit)
+      throw InputError(path, 0, "", "holds more than " + std::to_string(limit >> 20) + " MiB, the limit for this input");
+  }
   if (in.bad()) throw InputError(path, 0, "", "read error");
-  return std::move(text).str();
+  return text;
 }
 
 AtomicOutputFile::AtomicOutputFile(std::filesystem::path path) : path_(std::move(path)) {

@@ -61,6 +61,19 @@ TEST(CsvReader, RefusalsNameFileLineAndColumn) {
   EXPECT_EQ(refusal("k,k\n").field(), "k");
 }
 
+TEST(CsvReader, WideHeadersAreCheckedInLinearTimeUpToALimit) {
+  // 4096 distinct columns pass; a duplicate among them is found (the check is a hash set, not
+  // a count per column); one more column than the limit is refused naming it.
+  std::string header = "c0";
+  for (std::size_t i = 1; i < CsvReader::kMaxColumns; ++i) header += ",c" + std::to_string(i);
+  std::istringstream wide(header + "\n");
+  EXPECT_EQ(CsvReader(wide, "z.csv").columns().size(), CsvReader::kMaxColumns);
+  EXPECT_EQ(refusal(header.substr(0, header.rfind(',')) + ",c17\n").field(), "c17");
+  const InputError too_wide = refusal(header + ",extra\n");
+  EXPECT_EQ(too_wide.line(), 1);
+  EXPECT_NE(std::string(too_wide.what()).find("more than the limit of 4096"), std::string::npos) << too_wide.what();
+}
+
 TEST(CsvReader, RequiredColumnIsNamed) {
   std::istringstream in("k,z0\n");
   CsvReader reader(in, "z.csv");

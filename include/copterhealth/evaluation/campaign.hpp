@@ -45,6 +45,12 @@ struct SweepPoint {
   std::string label() const;  // "health.eps=0.3 estimator.policy=drop", or "base"
 };
 
+/// The most points a campaign's sweeps may make (their Cartesian product), and the most flights
+/// (points x runs x estimators) it may fly: each flight's result is held until the end.
+inline constexpr std::size_t kMaxSweepPoints = 10000;
+inline constexpr std::size_t kMaxFlights = 10000000;
+
+/// The points of the sweeps' Cartesian product; InputError naming --sweep beyond kMaxSweepPoints.
 std::vector<SweepPoint> sweep_points(const CampaignSpec& spec);
 
 /// The scalar metrics of one flight (the columns of runs.csv).
@@ -103,6 +109,7 @@ std::vector<RunResult> run_campaign(const CampaignSpec& spec, std::size_t first,
                                     const std::function<void(std::size_t done)>& progress = {});
 
 /// Number of flights of the campaign: points x runs x estimators.
+/// InputError naming --runs beyond kMaxFlights.
 std::size_t campaign_size(const CampaignSpec& spec);
 
 }  // namespace copterhealth::evaluation

@@ -3,6 +3,7 @@
 // An empty cell or `nan` (any case) is a missing value and reads as NaN: not an error.
 #pragma once
 
+#include <cstddef>
 #include <istream>
 #include <optional>
 #include <string>
@@ -13,6 +14,9 @@ namespace copterhealth::io {
 
 class CsvReader {
  public:
+  /// The most columns a header may have (ours have at most a few dozen).
+  static constexpr std::size_t kMaxColumns = 4096;
+
   /// Reads the header at once. Columns named in `text_columns` are kept as text, not parsed.
   CsvReader(std::istream& in, std::string source, std::vector<std::string> text_columns = {});
 

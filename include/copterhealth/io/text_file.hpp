@@ -14,8 +14,15 @@
 
 namespace copterhealth::io {
 
-/// The contents of a file; InputError naming it when it cannot be read.
-std::string read_text_file(const std::string& path);
+/// The most a file of settings (a scenario, a model, a mixture, labels) may hold, and the most
+/// any input file read whole (a log) may hold: a larger one, or an endless one (/dev/zero), is
+/// refused with the limit named.
+inline constexpr std::size_t kSettingsFileLimit = std::size_t{16} << 20;  // 16 MiB
+inline constexpr std::size_t kInputFileLimit = std::size_t{4} << 30;      // 4 GiB
+
+/// The contents of a file; InputError naming it when it cannot be read or holds more than
+/// `limit` bytes.
+std::string read_text_file(const std::string& path, std::size_t limit = kInputFileLimit);
 
 /// An output file written under a temporary name in the same directory and renamed onto its
 /// final name by commit(). If commit() is never called (a refusal, an exception), the temporary
