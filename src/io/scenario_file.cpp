@@ -115,12 +115,17 @@ double checked(MapReader& map, const std::string& key, double fallback, Predicat
 auto positive = [](double v) { return v > 0.0; };
 auto non_negative = [](double v) { return v >= 0.0; };
 
+/// Physical ranges, generous: a multicopter of up to 100 t, gravity up to 100 g. Beyond them the
+/// simulation leaves the range of a double (a mass of 1e308 gave NaN in every row).
+auto physical = [](double v) { return v > 0.0 && v <= 1e5; };
+auto gravity = [](double v) { return v > 0.0 && v <= 1e3; };
+
 void read_vehicle(MapReader map, multicopter::VehicleParameters& vehicle) {
-  vehicle.mass = checked(map, "mass", vehicle.mass, positive, "> 0 [kg]");
-  vehicle.Jx = checked(map, "Jx", vehicle.Jx, positive, "> 0 [kg m^2]");
-  vehicle.Jy = checked(map, "Jy", vehicle.Jy, positive, "> 0 [kg m^2]");
-  vehicle.Jz = checked(map, "Jz", vehicle.Jz, positive, "> 0 [kg m^2]");
-  vehicle.g = checked(map, "g", vehicle.g, positive, "> 0 [m/s^2]");
+  vehicle.mass = checked(map, "mass", vehicle.mass, physical, "in (0, 1e5] [kg]");
+  vehicle.Jx = checked(map, "Jx", vehicle.Jx, physical, "in (0, 1e5] [kg m^2]");
+  vehicle.Jy = checked(map, "Jy", vehicle.Jy, physical, "in (0, 1e5] [kg m^2]");
+  vehicle.Jz = checked(map, "Jz", vehicle.Jz, physical, "in (0, 1e5] [kg m^2]");
+  vehicle.g = checked(map, "g", vehicle.g, gravity, "in (0, 1e3] [m/s^2]");
   map.finish();
 }
 
@@ -141,9 +146,10 @@ void read_controller(MapReader map, multicopter::ControllerGains& gains) {
 
 /// Standard deviations per block: `zero_allowed` for the process noise (Q = 0 is a valid model),
 /// not for the readings (the filters start at P(0) = R, and R = 0 leaves nothing to invert).
+/// Both at most 1e3 per step (a process noise of 1e300 put the state beyond a double).
 void read_deviations(MapReader map, multicopter::BlockDeviations& deviations, bool zero_allowed) {
-  const auto ok = [zero_allowed](double v) { return zero_allowed ? v >= 0.0 : v > 0.0; };
-  const std::string must = zero_allowed ? ">= 0 " : "> 0 ";
+  const auto ok = [zero_allowed](double v) { return (zero_allowed ? v >= 0.0 : v > 0.0) && v <= 1e3; };
+  const std::string must = zero_allowed ? "in [0, 1e3] " : "in (0, 1e3] ";
   deviations.position = checked(map, "position", deviations.position, ok, (must + "[m]").c_str());
   deviations.velocity = checked(map, "velocity", deviations.velocity, ok, (must + "[m/s]").c_str());
   deviations.angle = checked(map, "angle", deviations.angle, ok, (must + "[rad]").c_str());

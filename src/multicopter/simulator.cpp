@@ -1,5 +1,6 @@
 #include "copterhealth/multicopter/simulator.hpp"
 
+#include "copterhealth/core/error.hpp"
 #include "copterhealth/core/random.hpp"
 #include "copterhealth/multicopter/dynamics.hpp"
 
@@ -27,6 +28,10 @@ void simulate(const Scenario& scenario, std::uint64_t seed, Observer& observer,
     record.u = control(scenario.vehicle, scenario.controller, estimate, {target.position, target.psi});
     // Eq. (7): x(k) = f(x(k-1), u(k)) + w(k).
     truth = euler_step(scenario.vehicle, scenario.T, truth, record.u) + process_noise.normal(process_variance);
+    if (!truth.allFinite())  // never written as numbers: the scenario asked for the impossible
+      throw InputError(scenario.name, 0, "",
+                       "the simulated vehicle left the range of a double at t = " + std::to_string(record.t) +
+                           " s: its vehicle, noise, controller or mission values are beyond what the model can fly");
     record.truth = truth;
     record.y = sensors.measure(k, truth, measurement_noise);
     record.anomaly = sensors.active(k);
