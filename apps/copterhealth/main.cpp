@@ -1,4 +1,5 @@
 // copterhealth: health evaluation of multicopters modelled as stochastic hybrid systems.
+#include <csignal>
 #include <cstdio>
 #include <algorithm>
 #include <exception>
@@ -8,6 +9,7 @@
 
 #include "commands.hpp"
 #include "copterhealth/core/error.hpp"
+#include "copterhealth/core/interrupt.hpp"
 
 namespace copterhealth::cli {
 
@@ -135,8 +137,17 @@ int main(int argc, char** argv) {
     if (e.get_exit_code() == static_cast<int>(CLI::ExitCodes::Success)) return app.exit(e);  // --help, --version
     return cli::refuse(app, e);
   }
+  // SIGINT and SIGTERM stop the work at its next step; the outputs' guards then remove what is
+  // half-written, and the exit code is 128 + the signal (docs/robustness.md).
+  struct sigaction on_signal {};
+  on_signal.sa_handler = [](int signal) { note_interrupt(signal); };
+  sigemptyset(&on_signal.sa_mask);
+  for (int signal : {SIGINT, SIGTERM}) sigaction(signal, &on_signal, nullptr);
   try {
     return action ? action() : kExitOk;
+  } catch (const Interrupted& e) {
+    std::fprintf(stderr, "copterhealth: %s; what was being written is removed\n", e.what());
+    return 128 + e.signal();
   } catch (const InputError& e) {
     std::fprintf(stderr, "copterhealth: error: %s\n", e.what());
     return kExitBadInput;

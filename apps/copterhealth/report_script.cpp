@@ -1,10 +1,13 @@
 #include "report_script.hpp"
 
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <sys/wait.h>
 #include <vector>
+
+#include "copterhealth/core/interrupt.hpp"
 
 namespace copterhealth::cli {
 namespace {
@@ -62,7 +65,12 @@ bool make_figures_and_report(const std::string& out_dir, const std::string& scri
   const std::string command = quoted(*python) + " " + quoted(*script) + " " + quoted(out_dir);
   // The script's exit codes: 0 all drawn; 1 report written but some figure not drawn (its notes
   // say which); 2 bad outputs; 3 no NumPy/matplotlib.
-  const int status = std::system(command.c_str());
+  const int status = std::system(command.c_str());  // ignores SIGINT meanwhile, as POSIX says
+  // The script stopped by Ctrl-C (the terminal signals the whole process group), or this process
+  // asked to stop while it ran: the run stops as interrupted.
+  if (WIFSIGNALED(status) && (WTERMSIG(status) == SIGINT || WTERMSIG(status) == SIGTERM))
+    note_interrupt(WTERMSIG(status));
+  throw_if_interrupted();
   const int code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   if (code == 1) {
     std::fprintf(stderr, "copterhealth: warning: report.html written, but some figures were not drawn (see the notes above)\n");

@@ -12,6 +12,7 @@
 #include <boost/math/distributions/students_t.hpp>
 
 #include "copterhealth/core/error.hpp"
+#include "copterhealth/core/interrupt.hpp"
 #include "copterhealth/core/random.hpp"
 #include "copterhealth/evaluation/case_study.hpp"
 
@@ -189,6 +190,7 @@ std::vector<RunResult> run_campaign(const CampaignSpec& spec, std::size_t first,
   auto worker = [&] {
     for (std::size_t index; (index = next++) < end;) {
       try {
+        throw_if_interrupted();
         RunResult& result = results[index - first];
         result = campaign_flight(spec, index);
         const EstimatorFlight flight = fly_and_evaluate(scenarios[result.point], result.seed, result.estimator);

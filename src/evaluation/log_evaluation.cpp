@@ -8,6 +8,7 @@
 
 #include "copterhealth/core/angle.hpp"
 #include "copterhealth/core/error.hpp"
+#include "copterhealth/core/interrupt.hpp"
 
 namespace copterhealth::evaluation {
 
@@ -630,6 +631,7 @@ LogEvaluation evaluate_recorded_flight(const RecordedFlight& flight, const LogEv
   StepTimer timer;  // a step's cost: from assembling its readings to its H
   timer.start();
   while (assembler.next(filter.mean(), readings)) {
+    throw_if_interrupted();
     // The envelope first (the tilt of the autopilot, else of the last estimate): outside it the
     // model does not hold, and the filter is held where it was.
     const bool autopilot_attitude = !std::isnan(readings.autopilot_roll);

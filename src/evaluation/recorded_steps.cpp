@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "copterhealth/core/error.hpp"
+#include "copterhealth/core/interrupt.hpp"
 #include "copterhealth/evaluation/estimators.hpp"
 
 namespace copterhealth::evaluation {
@@ -51,6 +52,7 @@ RecordedStepEstimator::RecordedStepEstimator(multicopter::Scenario scenario, con
       evaluator_(scenario_, with_truth) {}
 
 HealthOfStep RecordedStepEstimator::add(const multicopter::StepRecord& step) {
+  throw_if_interrupted();
   if (steps_ == 0) {
     multicopter::State start = step.y;
     for (int i = 0; i < multicopter::kStateDim; ++i)

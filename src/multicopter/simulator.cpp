@@ -1,6 +1,7 @@
 #include "copterhealth/multicopter/simulator.hpp"
 
 #include "copterhealth/core/error.hpp"
+#include "copterhealth/core/interrupt.hpp"
 #include "copterhealth/core/random.hpp"
 #include "copterhealth/multicopter/dynamics.hpp"
 
@@ -21,6 +22,7 @@ void simulate(const Scenario& scenario, std::uint64_t seed, Observer& observer,
 
   StepRecord record;
   for (long k = 1; k <= scenario.step_count(); ++k) {
+    throw_if_interrupted();
     record.k = k;
     record.t = scenario.time_of_step(k);
     // The controller acts on the previous estimate and the setpoint in force at t(k-1) (eq. 2-3).
