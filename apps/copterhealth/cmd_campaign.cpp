@@ -219,9 +219,9 @@ int campaign(const CampaignOptions& options) {
   const int threads = options.threads > 0 ? options.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   const auto points = evaluation::sweep_points(spec);
   const std::size_t total = evaluation::campaign_size(spec);
-  std::optional<io::CreatedDirectoryGuard> created;  // removed again if the campaign fails
+  std::optional<io::OutputDirectory> output;  // rank 0's; put in place of --out when complete
   if (ranks.rank == 0) {
-    created.emplace(options.out);
+    output.emplace(options.out);
     std::fprintf(stderr, "copterhealth campaign: %zu point(s) x %ld run(s) x %zu estimator(s) = %zu flights on %d thread(s)",
                  points.size(), spec.runs, spec.estimators.size(), total, threads);
     if (ranks.size > 1) std::fprintf(stderr, " x %d MPI ranks (progress: rank 0's share)", ranks.size);
@@ -249,15 +249,15 @@ int campaign(const CampaignOptions& options) {
   if (ranks.size > 1) mpi_finalize();  // every rank is done with MPI: rank 0 writes the outputs
   if (ranks.rank != 0) return kExitOk;
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-  write_runs_csv(std::filesystem::path(options.out) / "runs.csv", spec, points, results);
-  io::write_json_file((std::filesystem::path(options.out) / "summary.json").string(),
+  write_runs_csv(output->path() / "runs.csv", spec, points, results);
+  io::write_json_file((output->path() / "summary.json").string(),
                       summary_json(spec, points, results, false));
   nlohmann::json timing = summary_json(spec, points, results, true);
   timing["threads"] = threads;
   timing["ranks"] = ranks.size;
   timing["wall_seconds"] = seconds;
-  io::write_json_file((std::filesystem::path(options.out) / "timing.json").string(), timing);
-  created->keep();
+  io::write_json_file((output->path() / "timing.json").string(), timing);
+  output->commit();
   std::fprintf(stderr, "copterhealth campaign: %zu flights in %.1f s -> %s\n", total, seconds, options.out.c_str());
   return kExitOk;
 }

@@ -42,9 +42,9 @@ int evaluate_log(const EvaluateOptions& options) {
   settings.imm = evaluation::log_estimator_options(options.estimator);
   for (const auto& assignment : options.sets) io::apply_log_setting(settings, assignment);
 
-  // The output directory first (a refused or failed run removes it again, if it made it).
-  const std::filesystem::path out(options.out);
-  io::CreatedDirectoryGuard created(out);
+  // The output directory first: a directory of its own, put in place of --out when complete.
+  io::OutputDirectory output(options.out);
+  const std::filesystem::path& out = output.path();
   std::fprintf(stderr, "copterhealth evaluate: reading %s ...\n", options.input.c_str());
   const io::OpenedFlight opened = io::open_recorded_flight(options.input, {options.compass});
   const multicopter::RecordedFlight& flight = opened.log();
@@ -68,7 +68,6 @@ int evaluate_log(const EvaluateOptions& options) {
   document["input"] = std::filesystem::path(options.input).filename().string();
   document["estimator"] = options.estimator;
   io::write_json_file((out / "summary.json").string(), document);
-  created.keep();
   std::string recognised;
   for (int verdict = 1; verdict < multicopter::kVerdictCount; ++verdict) {
     const auto& info = multicopter::verdict_info(verdict);
@@ -82,11 +81,13 @@ int evaluate_log(const EvaluateOptions& options) {
                "  recognised: %snone %.1f%%; mean H %.3f\n  %s\n",
                summary.steps, summary.t_start, summary.t_end, options.out.c_str(), recognised.c_str(),
                100 * summary.time_fraction_recognised[0], summary.mean_H, io::step_time_text(summary.step_time).c_str());
+  bool report = false;
   if (options.figures) {
     std::fprintf(stderr, "copterhealth evaluate: drawing figures and report.html ...\n");
-    if (make_figures_and_report(out.string(), "log_report.py"))
-      std::printf("report: %s\n", (out / "report.html").string().c_str());
+    report = make_figures_and_report(out.string(), "log_report.py");
   }
+  output.commit();
+  if (report) std::printf("report: %s\n", (std::filesystem::path(options.out) / "report.html").string().c_str());
   return kExitOk;
 }
 
@@ -101,13 +102,13 @@ int evaluate_steps(const EvaluateOptions& options) {
 
   // Streaming (--out -): flight.csv rows on stdout as they come, for online use.
   const bool streaming = options.out == "-";
-  // A refused run leaves no output directory behind when it made it (flight.csv itself is
-  // atomic); the guard is declared first so it runs after flight_csv has removed its temporary.
-  std::optional<io::CreatedDirectoryGuard> created;
+  // A directory of its own, put in place of --out when complete; declared first, so that it is
+  // removed after flight_csv has removed its temporary file.
+  std::optional<io::OutputDirectory> output;
   std::optional<io::AtomicOutputFile> flight_csv;
   if (!streaming) {
-    created.emplace(options.out);
-    flight_csv.emplace(std::filesystem::path(options.out) / "flight.csv");
+    output.emplace(options.out);
+    flight_csv.emplace(output->path() / "flight.csv");
   }
   std::ostream& out = streaming ? std::cout : flight_csv->stream();
   io::write_flight_header(out);
@@ -122,9 +123,9 @@ int evaluate_steps(const EvaluateOptions& options) {
   if (flight.rows_read() == 0) throw InputError(options.input, 2, "", "no data rows after the header");
   if (streaming) return kExitOk;
   flight_csv->commit();
-  io::write_interval_health_csv((std::filesystem::path(options.out) / "interval_health.csv").string(),
+  io::write_interval_health_csv((output->path() / "interval_health.csv").string(),
                                 estimator->evaluation().interval_health);
-  created->keep();
+  output->commit();
   std::fprintf(stderr, "copterhealth evaluate: %ld steps with %s -> %s\n  %s\n", flight.rows_read(),
                options.estimator.c_str(), options.out.c_str(), io::step_time_text(estimator->step_time()).c_str());
   return kExitOk;

@@ -49,11 +49,11 @@ void print_summary(const std::vector<evaluation::EstimatorFlight>& flights) {
 int run(const RunOptions& options) {
   const multicopter::Scenario scenario = io::load_scenario(options.scenario, overrides_of(options.sets));
   const std::uint64_t seed = options.seed.value_or(scenario.seed);
-  const std::filesystem::path out(options.out);
-  // A failed run removes the output directory it created (docs/robustness.md).
-  io::CreatedDirectoryGuard created(out);
+  // Written into a directory of its own, put in place of --out when complete (docs/robustness.md).
+  io::OutputDirectory output(options.out);
+  const std::filesystem::path& out = output.path();
   std::fprintf(stderr, "copterhealth run: scenario %s, seed %llu, %ld steps, output in %s\n", scenario.name.c_str(),
-               static_cast<unsigned long long>(seed), scenario.step_count(), out.string().c_str());
+               static_cast<unsigned long long>(seed), scenario.step_count(), options.out.c_str());
 
   nlohmann::json metrics = {{"scenario", scenario.name}, {"seed", seed}, {"eps", scenario.health.set.eps},
                             {"region", std::string(health::to_string(scenario.health.set.region))}, {"window", scenario.health.window},
@@ -92,13 +92,14 @@ int run(const RunOptions& options) {
     yaml.commit();
   }
   io::write_json_file((out / "metrics.json").string(), metrics);
-  created.keep();
   print_summary(flights);
+  bool report = false;
   if (options.figures) {
     std::fprintf(stderr, "copterhealth run: drawing figures and report.html ...\n");
-    if (make_figures_and_report(out.string()))
-      std::printf("\nreport: %s\n", (out / "report.html").string().c_str());
+    report = make_figures_and_report(out.string());
   }
+  output.commit();
+  if (report) std::printf("\nreport: %s\n", (std::filesystem::path(options.out) / "report.html").string().c_str());
   return kExitOk;
 }
 

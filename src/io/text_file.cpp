@@ -1,5 +1,6 @@
 #include "copterhealth/io/text_file.hpp"
 
+#include <atomic>
 #include <charconv>
 #include <random>
 #include <sstream>
@@ -60,6 +61,18 @@ void AtomicOutputFile::commit() {
   committed_ = true;
 }
 
+namespace {
+
+/// A name beside `path` no other object of any process uses: PATH.KIND-PID-N.
+std::filesystem::path sibling(const std::filesystem::path& path, const char* kind) {
+  static std::atomic<unsigned> counter{0};
+  std::filesystem::path name = path;
+  name += std::string(".") + kind + "-" + std::to_string(::getpid()) + "-" + std::to_string(counter++);
+  return name;
+}
+
+}  // namespace
+
 CreatedDirectoryGuard::CreatedDirectoryGuard(const std::filesystem::path& directory) {
   if (directory.empty()) throw InputError("", 0, "--out", "an empty output directory");
   std::error_code error;
@@ -79,6 +92,51 @@ CreatedDirectoryGuard::~CreatedDirectoryGuard() {
   if (created_.empty()) return;
   std::error_code ignored;
   std::filesystem::remove_all(created_, ignored);
+}
+
+OutputDirectory::OutputDirectory(const std::filesystem::path& directory) {
+  final_ = directory.lexically_normal();
+  if (final_.has_filename() == false && final_.has_parent_path()) final_ = final_.parent_path();  // "d/" is d
+  if (directory.empty()) throw InputError("", 0, "--out", "an empty output directory");
+  if (final_.filename() == "." || final_.filename() == "..")
+    throw InputError(directory.string(), 0, "--out", "name the output directory itself, not '.' or '..'");
+  std::error_code error;
+  if (std::filesystem::exists(final_, error) && !std::filesystem::is_directory(final_, error))
+    throw InputError(final_.string(), 0, "--out", "exists and is not a directory");
+  const std::filesystem::path parent = final_.has_parent_path() ? final_.parent_path() : ".";
+  for (std::filesystem::path p = std::filesystem::absolute(parent, error);
+       !p.empty() && !std::filesystem::exists(p, error); p = p.parent_path()) {
+    created_parent_ = p;
+    if (p == p.parent_path()) break;
+  }
+  std::error_code made;
+  std::filesystem::create_directories(parent, made);
+  temporary_ = sibling(final_, "tmp");
+  if (!made) std::filesystem::create_directory(temporary_, made);
+  if (made || !std::filesystem::is_directory(temporary_, error)) {
+    if (!created_parent_.empty()) std::filesystem::remove_all(created_parent_, error);
+    throw InputError(final_.string(), 0, "--out", "cannot create output directory: " + made.message());
+  }
+}
+
+OutputDirectory::~OutputDirectory() {
+  if (committed_) return;
+  std::error_code ignored;
+  std::filesystem::remove_all(temporary_, ignored);
+  if (!created_parent_.empty()) std::filesystem::remove_all(created_parent_, ignored);
+}
+
+void OutputDirectory::commit() {
+  std::error_code error;
+  if (std::filesystem::exists(final_, error)) {
+    const std::filesystem::path previous = sibling(final_, "old");
+    std::filesystem::rename(final_, previous);  // throws filesystem_error naming both
+    std::filesystem::rename(temporary_, final_);
+    std::filesystem::remove_all(previous, error);
+  } else {
+    std::filesystem::rename(temporary_, final_);
+  }
+  committed_ = true;
 }
 
 CsvLine& CsvLine::operator<<(std::string_view text) {

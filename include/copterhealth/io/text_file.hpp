@@ -45,9 +45,9 @@ class AtomicOutputFile {
   bool committed_ = false;
 };
 
-/// Creates a directory (and its missing parents) for a command's outputs. Unless keep() is
-/// called, the destructor removes what it created, with anything written into it, so a refused
-/// or failed run leaves no output directory behind. A directory that existed is left alone.
+/// Creates a directory (and its missing parents) for an output file. Unless keep() is called,
+/// the destructor removes what it created, with anything written into it. A directory that
+/// existed is left alone.
 class CreatedDirectoryGuard {
  public:
   explicit CreatedDirectoryGuard(const std::filesystem::path& directory);
@@ -58,6 +58,31 @@ class CreatedDirectoryGuard {
 
  private:
   std::filesystem::path created_;  // the top-most directory this guard created; empty if none
+};
+
+/// A command's output directory, claimed whole. Everything is written into a fresh temporary
+/// directory beside it (path(): DIR.tmp-PID-N), and commit() puts that in place of DIR by
+/// renaming; a DIR that existed is replaced whole, and removed only once the new one is in
+/// place. Unless commit() is called, the destructor removes the temporary directory (and any
+/// parent it made), so a refused, failed or interrupted run leaves DIR as it was; two runs on
+/// one DIR never mix (the last to commit wins).
+class OutputDirectory {
+ public:
+  /// InputError naming the path when it is empty, `.` or `..`, an existing non-directory, or
+  /// cannot be made.
+  explicit OutputDirectory(const std::filesystem::path& directory);
+  ~OutputDirectory();
+  OutputDirectory(const OutputDirectory&) = delete;
+  OutputDirectory& operator=(const OutputDirectory&) = delete;
+
+  /// Where the outputs are written until commit().
+  const std::filesystem::path& path() const { return temporary_; }
+  void commit();
+
+ private:
+  std::filesystem::path final_, temporary_;
+  std::filesystem::path created_parent_;  // the top-most missing parent this object made
+  bool committed_ = false;
 };
 
 /// Shortest text that reads back as exactly `value` ("nan" never appears: callers print
