@@ -298,6 +298,7 @@ RecordedFlight read_dataflash_flight(const DataFlashLog& log, const std::string&
   }
   flight.notes.push_back("setpoints: none mapped (reference: EKF1 position)");
   flight.sort_by_time();
+  flight.drop_implausible_readings();
   return flight;
 }
 

@@ -312,6 +312,7 @@ RecordedFlight read_px4_flight(const ULog& log) {
   }
 
   flight.sort_by_time();
+  flight.drop_implausible_readings();
   return flight;
 }
 

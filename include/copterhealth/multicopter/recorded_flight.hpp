@@ -102,6 +102,13 @@ struct RecordedFlight {
     multicopter::sort_by_time(autopilot_status);
     multicopter::sort_by_time(motors_killed);
   }
+
+  /// Readings no sensor can give (a flipped bit, a corrupted float) are left out, each series'
+  /// count and first time added to the notes: IMU samples not finite or beyond 1600 m/s^2 or
+  /// 175 rad/s (five times the widest MEMS ranges, 32 g and 2000 deg/s), GPS fixes beyond 1e7 m
+  /// from the origin or 600 m/s, barometric altitudes outside [-1 km, 100 km], fields beyond 100
+  /// gauss. The log readers call it after sort_by_time().
+  void drop_implausible_readings();
 };
 
 }  // namespace copterhealth::multicopter
