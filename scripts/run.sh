@@ -1,9 +1,13 @@
 #!/usr/bin/env bash
-# Set-up command 1 of README.md: install dependencies, build, run the main job.
+# Set-up command 1 of README.md: install dependencies, build the CLI and the Python module (for
+# the Python that scripts/find-python.sh finds, as scripts/test.sh does), run the main job.
 # Arguments are passed to `copterhealth run` (for example --out DIR --seed N).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
-cmake -S . -B build -DCMAKE_BUILD_TYPE=Release
-cmake --build build -j"$(nproc)" --target copterhealth_cli
+python=$(bash scripts/find-python.sh)
+python=$("$python" -c 'import sys; print(sys.executable)')
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DPython_EXECUTABLE="$python" -DCMAKE_CXX_COMPILER_LAUNCHER=ccache
+cmake --build build -j"$(nproc)" --target copterhealth_cli copterhealth_python
+echo "copterhealth: the Python module is in build/python: PYTHONPATH=build/python $python -c 'import copterhealth'" >&2
 build/copterhealth run "$@"
