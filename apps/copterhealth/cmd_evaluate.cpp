@@ -123,8 +123,12 @@ int evaluate_steps(const EvaluateOptions& options) {
   if (flight.rows_read() == 0) throw InputError(options.input, 2, "", "no data rows after the header");
   if (streaming) return kExitOk;
   flight_csv->commit();
-  io::write_interval_health_csv((output->path() / "interval_health.csv").string(),
-                                estimator->evaluation().interval_health);
+  const evaluation::FlightEvaluation evaluation = estimator->evaluation();
+  io::write_interval_health_csv((output->path() / "interval_health.csv").string(), evaluation.interval_health);
+  nlohmann::json summary = io::to_json(evaluation, scenario, estimator->step_time());
+  summary["input"] = std::filesystem::path(options.input).filename().string();
+  summary["estimator"] = options.estimator;
+  io::write_json_file((output->path() / "summary.json").string(), summary);
   output->commit();
   std::fprintf(stderr, "copterhealth evaluate: %ld steps with %s -> %s\n  %s\n", flight.rows_read(),
                options.estimator.c_str(), options.out.c_str(), io::step_time_text(estimator->step_time()).c_str());

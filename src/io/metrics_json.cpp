@@ -75,6 +75,19 @@ json statuses_json() {
   return statuses;
 }
 
+json to_json(const evaluation::FlightEvaluation& evaluation, const multicopter::Scenario& scenario,
+             const StepTimeSummary& step_time) {
+  json shares = json::array();
+  for (double share : evaluation.summary.recognised_share) shares.push_back(share);
+  json summary = {{"scenario", scenario.name},        {"steps", evaluation.summary.steps},
+                  {"T", scenario.T},                  {"mean_H", evaluation.summary.mean_H},
+                  {"recognised_share", shares},       {"status_names", status_names_json()},
+                  {"statuses", statuses_json()}};
+  if (evaluation.metrics) summary["metrics"] = to_json(*evaluation.metrics);
+  add_step_time(summary, step_time);
+  return summary;
+}
+
 void add_step_time(json& document, const StepTimeSummary& step_time) {
   // To the nanosecond: the clock's differences carry rounding noise below it.
   const auto ns = [](double us) { return std::round(us * 1e3) / 1e3; };

@@ -3,6 +3,8 @@
 
 #include <sstream>
 
+#include <nlohmann/json.hpp>
+
 #include "copterhealth/io/simulation_csv.hpp"
 #include "copterhealth/io/text_file.hpp"
 #include "support/cli.hpp"
@@ -78,6 +80,34 @@ TEST(SimulateCommand, RefusalsLeaveNoOutputFile) {
   EXPECT_TRUE(std::filesystem::is_empty(dir.path()));     // not even a temporary file
   const auto unwritable = testing::run_cli("simulate --out '" + dir.file("no/such/dir/x.csv") + "'");
   EXPECT_EQ(unwritable.exit_code, 2);
+}
+
+}  // namespace
+}  // namespace copterhealth
+
+namespace copterhealth {
+namespace {
+
+TEST(EvaluateCommand, ASimulatedFlightWithTruthGetsTheMetricsOfRun) {
+  // The modified IMM re-run offline on the flight it flew in the loop recognises exactly the
+  // same statuses as in `run` (seed 1, the paper scenario); only the first steps' estimates
+  // differ (offline the filter starts at the first readings), so the position error within 1%.
+  testing::TemporaryDirectory dir;
+  ASSERT_EQ(testing::run_cli("simulate --observer modified-imm --out '" + dir.file("sim.csv") + "'").exit_code, 0);
+  const auto evaluated = testing::run_cli("evaluate --input '" + dir.file("sim.csv") + "' --estimator modified-imm --out '" +
+                                          dir.file("eval") + "'");
+  ASSERT_EQ(evaluated.exit_code, 0) << evaluated.output;
+  ASSERT_EQ(testing::run_cli("run --no-figures --out '" + dir.file("run") + "'").exit_code, 0);
+  const auto summary = nlohmann::json::parse(testing::read_file(dir.file("eval/summary.json")));
+  const auto run = nlohmann::json::parse(testing::read_file(dir.file("run/metrics.json")))["estimators"]["modified_imm"];
+  const auto& metrics = summary["metrics"];
+  EXPECT_EQ(metrics["identification_accuracy"], run["identification_accuracy"]);
+  EXPECT_EQ(metrics["confusion_matrix"], run["confusion_matrix"]);
+  EXPECT_EQ(metrics["detection_delay"], run["detection_delay"]);
+  EXPECT_NEAR(metrics["position_rmse"].get<double>(), run["position_rmse"].get<double>(), 0.01 * run["position_rmse"].get<double>());
+  EXPECT_EQ(summary["steps"], 16000);
+  EXPECT_GT(summary["realtime_margin"].get<double>(), 1.0);
+  EXPECT_NE(evaluated.output.find("real-time margin"), std::string::npos);
 }
 
 }  // namespace

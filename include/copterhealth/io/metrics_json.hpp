@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "copterhealth/core/step_time.hpp"
+#include "copterhealth/evaluation/flight_evaluation.hpp"
 #include "copterhealth/evaluation/metrics.hpp"
 
 namespace copterhealth::io {
@@ -19,6 +20,12 @@ nlohmann::json to_json(const std::vector<evaluation::Interval>& intervals);
 /// (the key "statuses": id, name, title and colour of each, for the reports' legends).
 nlohmann::json status_names_json();
 nlohmann::json statuses_json();
+
+/// summary.json of `evaluate` on recorded steps (docs/formats.md): scenario, steps, T, mean_H,
+/// recognised_share (none, then each status), the status table, the step costs, and with the
+/// truth the metrics `run` gives per estimator ("metrics").
+nlohmann::json to_json(const evaluation::FlightEvaluation& evaluation, const multicopter::Scenario& scenario,
+                       const StepTimeSummary& step_time);
 
 /// A flight's step costs into `document`: "step_time_us" {p50, p99, p999, max} and
 /// "realtime_margin" (the sample period over the 99.9th percentile; docs/formats.md).
