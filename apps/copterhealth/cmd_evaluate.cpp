@@ -116,7 +116,12 @@ int evaluate_steps(const EvaluateOptions& options) {
   if (flight.has_truth()) estimator.emplace(scenario, options.estimator, true);
   multicopter::StepRecord step;
   while (flight.next(step)) {
-    const auto health = estimator->add(step);
+    evaluation::HealthOfStep health;
+    try {
+      health = estimator->add(step);
+    } catch (const NumericalError& e) {  // readings the model cannot take (1e300, say): the input's
+      throw InputError(flight.source(), flight.line(), "", std::string("the estimator cannot take this row: ") + e.what());
+    }
     io::write_flight_row(out, step, estimator->estimate(), health, flight.has_truth());
     if (streaming) out.flush();
   }

@@ -26,6 +26,9 @@ class RecordedFlightCsv {
   /// The file has the true status and state, so the flight can be scored.
   bool has_truth() const { return has_truth_; }
   long rows_read() const { return reader_.rows_read(); }
+  /// 1-based line of the last step read.
+  long line() const { return reader_.line(); }
+  const std::string& source() const { return reader_.source(); }
 
  private:
   CsvReader reader_;
