@@ -56,6 +56,7 @@ int evaluate_log(const EvaluateOptions& options) {
   std::size_t next_report = total / 10;
   const auto evaluation = evaluation::evaluate_recorded_flight(flight, settings, [&](const evaluation::LogStep& step) {
     io::write_log_flight_row(flight_csv.stream(), step);
+    flight_csv.check();
     if (static_cast<std::size_t>(step.k) >= next_report && total >= 1000) {
       std::fprintf(stderr, "copterhealth evaluate: %3.0f%% (t = %.1f s)\n", 100.0 * step.k / total, step.t);
       next_report += total / 10;
@@ -123,6 +124,7 @@ int evaluate_steps(const EvaluateOptions& options) {
       throw InputError(flight.source(), flight.line(), "", std::string("the estimator cannot take this row: ") + e.what());
     }
     io::write_flight_row(out, step, estimator->estimate(), health, flight.has_truth());
+    if (flight_csv) flight_csv->check();
     if (streaming) out.flush();
   }
   if (flight.rows_read() == 0) throw InputError(options.input, 2, "", "no data rows after the header");

@@ -74,6 +74,7 @@ int run(const RunOptions& options) {
         [&](const multicopter::StepRecord& step, const multicopter::EstimateSnapshot& estimate,
             const evaluation::HealthOfStep& health) {
           io::write_flight_row(flight_csv.stream(), step, estimate, health, /*with_truth=*/true);
+          flight_csv.check();
         });
     flight_csv.commit();
     io::write_interval_health_csv((out / name / "interval_health.csv").string(), flight.interval_health);

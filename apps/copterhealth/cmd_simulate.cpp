@@ -32,6 +32,7 @@ int run_simulate(const SimulateOptions& options) {
                         [&](const multicopter::StepRecord& step, const multicopter::Observer& observer) {
                           if (with_estimate) observer.snapshot(estimate);
                           io::write_simulation_row(out.stream(), step, with_estimate ? &estimate : nullptr);
+                          out.check();
                         });
   out.commit();
   return kExitOk;

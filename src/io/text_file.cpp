@@ -2,6 +2,8 @@
 
 #include <atomic>
 #include <charconv>
+#include <cerrno>
+#include <cstring>
 #include <random>
 #include <sstream>
 #include <stdexcept>
@@ -53,9 +55,15 @@ AtomicOutputFile::~AtomicOutputFile() {
   }
 }
 
+void AtomicOutputFile::check() const {
+  // A full disk, a quota: the output's place cannot take it, as with an output path that
+  // cannot be made (exit 2, naming the file the user asked for).
+  if (!stream_) throw InputError(path_.string(), 0, "", std::string("cannot write the output: ") + std::strerror(errno));
+}
+
 void AtomicOutputFile::commit() {
   stream_.flush();
-  if (!stream_) throw std::runtime_error("write error on " + temporary_.string());
+  check();
   stream_.close();
   std::filesystem::rename(temporary_, path_);
   committed_ = true;

@@ -35,7 +35,10 @@ class AtomicOutputFile {
   AtomicOutputFile& operator=(const AtomicOutputFile&) = delete;
 
   std::ofstream& stream() { return stream_; }
-  /// Flush, check for write errors, rename. Throws std::runtime_error on failure.
+  /// InputError naming the output file once a write has failed (a full disk): the long writers
+  /// call it as they go, so that the failure stops the run when it happens, not at the end.
+  void check() const;
+  /// Flush, check for write errors (as check()), rename.
   void commit();
 
  private:
