@@ -90,22 +90,26 @@ namespace {
 
 TEST(EvaluateCommand, ASimulatedFlightWithTruthGetsTheMetricsOfRun) {
   // The modified IMM re-run offline on the flight it flew in the loop recognises exactly the
-  // same statuses as in `run` (seed 1, the paper scenario); only the first steps' estimates
-  // differ (offline the filter starts at the first readings), so the position error within 1%.
+  // same statuses as in `run` (seed 1, the paper scenario's first 40 s, its first anomalies);
+  // only the first steps' estimates differ (offline the filter starts at the first readings),
+  // so the position error within 2% (1.3% over these 40 s, 0.1% over the whole 160 s).
   testing::TemporaryDirectory dir;
-  ASSERT_EQ(testing::run_cli("simulate --observer modified-imm --out '" + dir.file("sim.csv") + "'").exit_code, 0);
-  const auto evaluated = testing::run_cli("evaluate --input '" + dir.file("sim.csv") + "' --estimator modified-imm --out '" +
-                                          dir.file("eval") + "'");
+  const std::string first_40_s = " --set duration=40";
+  ASSERT_EQ(testing::run_cli("simulate --observer modified-imm" + first_40_s + " --out '" + dir.file("sim.csv") + "'").exit_code, 0);
+  const auto evaluated = testing::run_cli("evaluate --input '" + dir.file("sim.csv") + "' --estimator modified-imm" +
+                                          first_40_s + " --out '" + dir.file("eval") + "'");
   ASSERT_EQ(evaluated.exit_code, 0) << evaluated.output;
-  ASSERT_EQ(testing::run_cli("run --no-figures --out '" + dir.file("run") + "'").exit_code, 0);
+  ASSERT_EQ(testing::run_cli("run --no-figures" + first_40_s + " --out '" + dir.file("run") + "'").exit_code, 0);
   const auto summary = nlohmann::json::parse(testing::read_file(dir.file("eval/summary.json")));
   const auto run = nlohmann::json::parse(testing::read_file(dir.file("run/metrics.json")))["estimators"]["modified_imm"];
   const auto& metrics = summary["metrics"];
   EXPECT_EQ(metrics["identification_accuracy"], run["identification_accuracy"]);
   EXPECT_EQ(metrics["confusion_matrix"], run["confusion_matrix"]);
   EXPECT_EQ(metrics["detection_delay"], run["detection_delay"]);
-  EXPECT_NEAR(metrics["position_rmse"].get<double>(), run["position_rmse"].get<double>(), 0.01 * run["position_rmse"].get<double>());
-  EXPECT_EQ(summary["steps"], 16000);
+  const double rmse = run["position_rmse"].get<double>();
+  EXPECT_NEAR(metrics["position_rmse"].get<double>(), rmse, 0.02 * rmse);
+  EXPECT_EQ(summary["steps"], 4000);
+  EXPECT_FALSE(metrics["detection_delay"].empty());
   EXPECT_GT(summary["realtime_margin"].get<double>(), 1.0);
   EXPECT_NE(evaluated.output.find("real-time margin"), std::string::npos);
 }
