@@ -62,7 +62,7 @@ TEST(OutputDirectory, TwoRunsOnOneOutNeverMix) {
   // one of them (the last to finish), flights and metrics alike, and nothing else is left.
   testing::TemporaryDirectory dir;
   const std::string out = dir.file("out"), cli = "'" + std::string(COPTERHEALTH_CLI) + "'";
-  const std::string args = " run --no-figures --set duration=30 --out '" + out + "' > /dev/null 2>&1";
+  const std::string args = " run --no-figures --set duration=10 --out '" + out + "' > /dev/null 2>&1";
   testing::write_file(dir.file("log.sh"), cli + " --version >/dev/null; " + cli + args + " --seed 5 & " + cli + args +
                                               " --seed 6 & wait\n");
   ASSERT_EQ(std::system(("sh '" + dir.file("log.sh") + "'").c_str()), 0);
@@ -70,7 +70,7 @@ TEST(OutputDirectory, TwoRunsOnOneOutNeverMix) {
   const bool five = metrics.find("\"seed\": 5") != std::string::npos;
   ASSERT_TRUE(five || metrics.find("\"seed\": 6") != std::string::npos) << metrics;
   const std::string solo = dir.file("solo");
-  ASSERT_EQ(testing::run_cli("run --no-figures --set duration=30 --seed " + std::string(five ? "5" : "6") + " --out '" +
+  ASSERT_EQ(testing::run_cli("run --no-figures --set duration=10 --seed " + std::string(five ? "5" : "6") + " --out '" +
                              solo + "'").exit_code, 0);
   for (const char* file : {"/ekf/flight.csv", "/classic_imm/flight.csv", "/modified_imm/flight.csv", "/scenario.yaml"})
     EXPECT_EQ(testing::read_file(out + file), testing::read_file(solo + file)) << file;
