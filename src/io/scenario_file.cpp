@@ -27,6 +27,12 @@ class MapReader {
   MapReader(const YAML::Node& node, std::string path, const std::string& file)
       : node_(node), path_(std::move(path)), file_(file) {
     if (!node_.IsMap()) fail(node_, path_.empty() ? "document" : path_, "expected a mapping");
+    // yaml-cpp keeps a repeated key, and lookups see the first only. Each mapping the scenario
+    // reads is checked as it is read: a walk of the whole tree could follow aliases without end.
+    std::set<std::string> seen;
+    for (const auto& item : node_)
+      if (item.first.IsScalar() && !seen.insert(item.first.Scalar()).second)
+        fail(item.first, field(item.first.Scalar()), "duplicate key (a scenario gives each key once)");
   }
 
   bool has(const std::string& key) const { return static_cast<bool>(node_[key]); }
@@ -402,24 +408,6 @@ void apply_override(YAML::Node root, const ScenarioOverride& override_) {
   }
 }
 
-/// Refuses a mapping that repeats a key, at any depth (yaml-cpp keeps both, and lookups see the
-/// first only); `path` is the dotted key of `node`.
-void check_unique_keys(const YAML::Node& node, const std::string& source, const std::string& path) {
-  if (node.IsMap()) {
-    std::set<std::string> seen;
-    for (const auto& item : node) {
-      const std::string key = item.first.IsScalar() ? item.first.Scalar() : "";
-      const std::string field = path.empty() ? key : path + "." + key;
-      if (item.first.IsScalar() && !seen.insert(key).second)
-        throw InputError(source, item.first.Mark().line + 1, field, "duplicate key (a scenario gives each key once)");
-      check_unique_keys(item.second, source, field);
-    }
-  } else if (node.IsSequence()) {
-    for (std::size_t i = 0; i < node.size(); ++i)
-      check_unique_keys(node[i], source, path + "[" + std::to_string(i) + "]");
-  }
-}
-
 }  // namespace
 
 Scenario parse_scenario(std::string_view text, const std::string& source) { return parse_scenario(text, source, {}); }
@@ -438,7 +426,6 @@ Scenario parse_scenario(std::string_view text, const std::string& source,
     throw InputError(source, e.mark.line + 1, "", "YAML syntax error: " + e.msg);
   }
   if (!root || root.IsNull()) throw InputError(source, 0, "", "empty scenario file");
-  check_unique_keys(root, source, "");
   if (!overrides.empty() && !root.IsMap()) throw InputError(source, 1, "", "expected a mapping");
   for (const auto& override_ : overrides) apply_override(root, override_);
   MapReader map(root, "", source);
