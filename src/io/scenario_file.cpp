@@ -408,6 +408,25 @@ void apply_override(YAML::Node root, const ScenarioOverride& override_) {
   }
 }
 
+/// The line of a "---" that starts a second document (after some content), or 0. yaml-cpp's
+/// Load reads the first document only; its LoadAll could be driven to build documents without
+/// end (the scenario fuzzer found an input that took 2 GB), so the markers are looked for here.
+long second_document_line(std::string_view text) {
+  bool content = false;
+  long line = 0;
+  for (std::size_t begin = 0; begin < text.size();) {
+    const std::size_t end = std::min(text.find('\n', begin), text.size());
+    const std::string_view row = text.substr(begin, end - begin);
+    ++line;
+    const bool marker = row.starts_with("---") && (row.size() == 3 || row[3] == ' ' || row[3] == '\t' || row[3] == '\r');
+    if (marker && content) return line;
+    const std::size_t first = row.find_first_not_of(" \t\r");
+    if (!marker && first != std::string_view::npos && row[first] != '#') content = true;
+    begin = end + 1;
+  }
+  return 0;
+}
+
 }  // namespace
 
 Scenario parse_scenario(std::string_view text, const std::string& source) { return parse_scenario(text, source, {}); }
@@ -416,12 +435,11 @@ Scenario parse_scenario(std::string_view text, const std::string& source) { retu
 // node access it refuses) is bad input too, reported at its mark.
 Scenario parse_scenario(std::string_view text, const std::string& source,
                         const std::vector<ScenarioOverride>& overrides) try {
+  if (const long line = second_document_line(text); line > 0)
+    throw InputError(source, line, "", "a second YAML document: a scenario is one document");
   YAML::Node root;
   try {
-    const std::vector<YAML::Node> documents = YAML::LoadAll(std::string(text));
-    if (documents.size() > 1)
-      throw InputError(source, documents[1].Mark().line + 1, "", "a second YAML document: a scenario is one document");
-    if (!documents.empty()) root = documents.front();
+    root = YAML::Load(std::string(text));
   } catch (const YAML::ParserException& e) {
     throw InputError(source, e.mark.line + 1, "", "YAML syntax error: " + e.msg);
   }
