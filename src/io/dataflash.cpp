@@ -299,6 +299,8 @@ RecordedFlight read_dataflash_flight(const DataFlashLog& log, const std::string&
   flight.notes.push_back("setpoints: none mapped (reference: EKF1 position)");
   flight.sort_by_time();
   flight.drop_implausible_readings();
+  if (const std::string empty = flight.series_without_readings(); !empty.empty())
+    throw InputError(log.source_name(), 0, "", "no reading a sensor can give in: " + empty);
   return flight;
 }
 

@@ -313,6 +313,8 @@ RecordedFlight read_px4_flight(const ULog& log) {
 
   flight.sort_by_time();
   flight.drop_implausible_readings();
+  if (const std::string empty = flight.series_without_readings(); !empty.empty())
+    throw InputError(log.source_name(), 0, "", "no reading a sensor can give in: " + empty);
   return flight;
 }
 

@@ -34,4 +34,16 @@ void RecordedFlight::drop_implausible_readings() {
   drop(magnetometer, "magnetometer", [](const Triple& s) { return within(s.value, 100.0); }, notes);
 }
 
+std::string RecordedFlight::series_without_readings() const {
+  std::string empty;
+  const auto note = [&](bool none, const char* name) {
+    if (none) empty += (empty.empty() ? "" : ", ") + std::string(name);
+  };
+  note(imu.empty(), "IMU");
+  note(gps.empty(), "GPS");
+  note(baro_altitude.empty(), "barometer");
+  note(magnetometer.empty(), "magnetometer");
+  return empty;
+}
+
 }  // namespace copterhealth::multicopter

@@ -109,6 +109,8 @@ struct RecordedFlight {
   /// from the origin or 600 m/s, barometric altitudes outside [-1 km, 100 km], fields beyond 100
   /// gauss. The log readers call it after sort_by_time().
   void drop_implausible_readings();
+  /// The required series that hold no reading ("IMU, GPS"), empty when every one has some.
+  std::string series_without_readings() const;
 };
 
 }  // namespace copterhealth::multicopter
