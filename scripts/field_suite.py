@@ -8,7 +8,9 @@ flight logs, evaluated by `copterhealth evaluate`, scored by `copterhealth score
     python3 scripts/field_suite.py ... --compare OTHER      # also OUT/comparison.md: OTHER's scores -> these
 
 Writes OUT/cases/NAME.ulg and NAME.labels.json, OUT/eval/NAME/ (evaluate's outputs),
-OUT/batch.json, OUT/scores.json and OUT/table.md (the tables of docs/real-flights.md).
+OUT/batch.json and OUT/scores.json (the logs without a fault of their own), OUT/batch-own-fault.json
+and OUT/scores-own-fault.json (the fmuv5 hops log, faulty in its GPS as flown) and OUT/table.md
+(the tables of docs/real-flights.md).
 Every case is injected with seed 1. The magnitudes and where they come from:
 docs/field-test-bench.md.
 """
@@ -16,16 +18,20 @@ import argparse
 import concurrent.futures
 import json
 import os
+import statistics
 import subprocess
 import sys
 from collections import OrderedDict
 
 # The three PX4 vehicles, each with a fault window inside its airborne time (seconds since the
-# log's first timestamp; the airborne intervals are in each case's labels).
+# log's first timestamp; the airborne intervals are in each case's labels), and the sensor the
+# log is faulty in as flown, or None. The fmuv5 hops log's autopilot never fuses its GPS (its
+# receiver fails the pre-flight accuracy and drift checks): its copies are no clean negatives
+# and its injected faults come on top of a GPS fault, so it is scored apart.
 LOGS = OrderedDict([
-    ("quad", ("px4_fmuv3_quad_mission_rtl.ulg", 15, 12)),
-    ("octo", ("px4_cubeorange_octo_lowbatt_failsafe_kill.ulg", 30, 20)),
-    ("hops", ("px4_fmuv5_quad_hops_gps_rejected.ulg", 2, 5)),
+    ("quad", ("px4_fmuv3_quad_mission_rtl.ulg", 15, 12, None)),
+    ("octo", ("px4_cubeorange_octo_lowbatt_failsafe_kill.ulg", 30, 20, None)),
+    ("hops", ("px4_fmuv5_quad_hops_gps_rejected.ulg", 2, 5, "GPS")),
 ])
 
 # (name, SPEC without the window): from barely visible to gross.
@@ -99,7 +105,7 @@ def run(command):
 
 def build_case(cli, logs, out, case, settings=()):
     name, key, fault = case
-    log, start, duration = LOGS[key]
+    log, start, duration, _ = LOGS[key]
     specs = dict(FAULTS)
     command = [cli, "inject", "--input", os.path.join(logs, log), "--seed", "1",
                "--out", os.path.join(out, "cases", name + ".ulg")]
@@ -115,26 +121,31 @@ def build_case(cli, logs, out, case, settings=()):
     return name
 
 
-def table(scores):
-    """Markdown: one row per fault kind over the three logs, then the totals."""
+def visible(cases):
+    return [c for c in cases if c["positive"] and c["name"].split("-", 1)[1] not in NOT_VISIBLE]
+
+
+def detected_share(cases):
+    return f"{sum(bool(c['detected']) for c in cases)}/{len(cases)}"
+
+
+def table(scores, own):
+    """Markdown: one row per fault kind with a value per log without a fault of their own (in
+    the order of LOGS), their totals, then the logs with one (`own`: their scores, or None)."""
     rows = OrderedDict()
     for case in scores["cases"]:
         kind = case["name"].split("-", 1)[1]
         rows.setdefault(kind, []).append(case)
-    lines = ["| case | logs | detected | first alarm correct | dominant status | median delay [s] | "
+    lines = ["| case | logs | detected | first alarm correct | dominant status | delay [s] | "
              "pre-onset false alarms | Brier | position error p95 [m] | aligned [m] |",
              "|---|---|---|---|---|---|---|---|---|---|"]
 
     def cell(values, fmt):
-        values = [v for v in values if v is not None]
-        if not values:
-            return "-"
-        values.sort()
-        return fmt % values[(len(values) - 1) // 2]
+        return " ".join("-" if v is None else fmt % v for v in values)
 
     for kind, group in rows.items():
         positive = group[0]["positive"]
-        detected = (f"{sum(bool(c['detected']) for c in group)}/{len(group)}" if positive
+        detected = (detected_share(group) if positive
                     else f"clean {sum(bool(c['clean']) for c in group)}/{len(group)}")
         first = f"{sum(bool(c['first_alarm_correct']) for c in group)}/{len(group)}" if positive else "-"
         dominant = " ".join(str(c["dominant_mode"]) for c in group) if positive else "-"
@@ -145,8 +156,6 @@ def table(scores):
                      f"{cell([c['position_error_p95_m'] for c in group], '%.1f')} | "
                      f"{cell([c['position_error_p95_aligned_m'] for c in group], '%.1f')} |")
     t = scores["totals"]
-    visible = [c for c in scores["cases"] if c["positive"] and c["name"].split("-", 1)[1] not in NOT_VISIBLE]
-    clean_sources = [c for c in visible if not c["name"].startswith("hops-")]
 
     def fmt(v, f):
         return "-" if v is None else f % v
@@ -160,9 +169,7 @@ def table(scores):
                  f"{fmt(t['brier_mean'], '%.3f')}; mean position error p95 {fmt(t['position_error_p95_mean_m'], '%.1f')} m "
                  f"({fmt(t['position_error_p95_aligned_mean_m'], '%.1f')} m aligned).")
     lines.append("")
-    lines.append(f"Faults of visible size detected: {sum(bool(c['detected']) for c in visible)}/{len(visible)}; on the "
-                 f"quad mission and the octocopter, whose receivers pass their requirements: "
-                 f"{sum(bool(c['detected']) for c in clean_sources)}/{len(clean_sources)}.")
+    lines.append(f"Faults of visible size detected: {detected_share(visible(scores['cases']))}.")
     through = [c for c in scores["cases"] if c["name"].split("-", 1)[1] in THROUGH_GPS_FAULT]
     lines.append("")
     lines.append("Position error p95 over the 10 s after onset, as is / aligned [m]: " + "; ".join(
@@ -173,7 +180,31 @@ def table(scores):
     lines.append("False alarms in the clean negatives' airborne time: " + ", ".join(
         f"{c['name'].split('-', 1)[0]} {fmt(c['pre_onset_false_alarm_share'], '%.3f')}"
         f" of {c['pre_onset_airborne_s']:.0f} s" for c in negatives) + ".")
+    if own is not None:
+        lines.append("")
+        lines.append(own_fault_summary(own))
     return "\n".join(lines) + "\n"
+
+
+def own_fault_summary(own):
+    """Markdown: per log with a fault of its own, the verdicts on its uninjected copy and the
+    injected faults found on top of its fault."""
+    parts = []
+    for key, (_, _, _, sensor) in LOGS.items():
+        group = [c for c in own["cases"] if c["name"].startswith(key + "-")]
+        if sensor is None or not group:
+            continue
+        copy = next(c for c in group if not c["positive"])
+        seconds = [sum(row[mode] for row in copy["confusion_s"]) for mode in range(len(copy["confusion_s"][0]))]
+        shares = ", ".join(f"{mode}: {s / sum(seconds):.0%}" for mode, s in enumerate(seconds) if s > 0)
+        injected = [c for c in group if c["positive"]]
+        by_sensor = ", ".join(
+            f"{name} {detected_share([c for c in injected if c['name'].startswith(f'{key}-{prefix}-')])}"
+            for prefix, name in (("gps", "GPS"), ("baro", "barometer"), ("mag", "compass")))
+        parts.append(f"{key} (its {sensor} is faulty as flown): the uninjected copy's verdicts by mode_id over its "
+                     f"airborne {copy['pre_onset_airborne_s']:.1f} s: {shares}; injected faults detected on top of "
+                     f"it {detected_share(injected)} ({by_sensor}), of visible size {detected_share(visible(injected))}.")
+    return "Logs with a fault of their own, scored apart: " + " ".join(parts)
 
 
 def comparison(scores, before):
@@ -185,8 +216,8 @@ def comparison(scores, before):
         return rows
 
     def median(values, fmt):
-        values = sorted(v for v in values if v is not None)
-        return fmt % values[(len(values) - 1) // 2] if values else "-"
+        values = [v for v in values if v is not None]
+        return fmt % statistics.median(values) if values else "-"
 
     def detected(group):
         if group[0]["positive"]:
@@ -202,6 +233,18 @@ def comparison(scores, before):
             cells.append(f"{median([c[key] for c in prior], fmt)} → {median([c[key] for c in group], fmt)}")
         lines.append(f"| {kind} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+def score(cli, out, suffix, todo):
+    """Scores the cases of `todo` with `copterhealth score` into OUT/scores{suffix}.json."""
+    batch = {"cases": [{"labels": f"cases/{name}.labels.json", "flight": f"eval/{name}/flight.csv",
+                        "reference": f"eval/{key}-clean/flight.csv"} for name, key, _ in todo]}
+    with open(os.path.join(out, f"batch{suffix}.json"), "w") as f:
+        json.dump(batch, f, indent=2)
+    run([cli, "score", "--batch", os.path.join(out, f"batch{suffix}.json"),
+         "--json", os.path.join(out, f"scores{suffix}.json")])
+    with open(os.path.join(out, f"scores{suffix}.json")) as f:
+        return json.load(f)
 
 
 def main():
@@ -222,19 +265,12 @@ def main():
     with concurrent.futures.ThreadPoolExecutor(args.jobs) as pool:
         for i, name in enumerate(pool.map(lambda c: build_case(args.cli, args.logs, args.out, c, args.set), todo), 1):
             print(f"field_suite: [{i}/{len(todo)}] {name}", file=sys.stderr)
-    batch = {"cases": []}
-    for name, key, _ in todo:
-        case = {"labels": f"cases/{name}.labels.json", "flight": f"eval/{name}/flight.csv"}
-        case["reference"] = f"eval/{key}-clean/flight.csv"
-        batch["cases"].append(case)
-    with open(os.path.join(args.out, "batch.json"), "w") as f:
-        json.dump(batch, f, indent=2)
-    run([args.cli, "score", "--batch", os.path.join(args.out, "batch.json"),
-         "--json", os.path.join(args.out, "scores.json")])
-    with open(os.path.join(args.out, "scores.json")) as f:
-        scores = json.load(f)
+    own_fault = {key for key, (_, _, _, sensor) in LOGS.items() if sensor is not None}
+    scores = score(args.cli, args.out, "", [c for c in todo if c[1] not in own_fault])
+    own_cases = [c for c in todo if c[1] in own_fault]
+    own = score(args.cli, args.out, "-own-fault", own_cases) if own_cases else None
     with open(os.path.join(args.out, "table.md"), "w") as f:
-        f.write(table(scores))
+        f.write(table(scores, own))
     print(open(os.path.join(args.out, "table.md")).read())
     if args.compare:
         with open(os.path.join(args.compare, "scores.json")) as f:
