@@ -4,10 +4,15 @@
 #include <charconv>
 #include <cerrno>
 #include <cstring>
+#include <fstream>
 #include <random>
 #include <sstream>
 #include <stdexcept>
 #include <system_error>
+
+#include <fcntl.h>
+#include <sys/file.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "copterhealth/core/error.hpp"
@@ -79,17 +84,51 @@ std::filesystem::path sibling(const std::filesystem::path& path, const char* kin
   return name;
 }
 
-}  // namespace
-
-CreatedDirectoryGuard::CreatedDirectoryGuard(const std::filesystem::path& directory) {
-  if (directory.empty()) throw InputError("", 0, "--out", "an empty output directory");
+/// The top-most of `path` and its ancestors that does not exist; empty when `path` exists.
+std::filesystem::path top_missing_ancestor(const std::filesystem::path& path) {
   std::error_code error;
   std::filesystem::path top;
-  for (std::filesystem::path p = std::filesystem::absolute(directory, error);
+  for (std::filesystem::path p = std::filesystem::absolute(path, error);
        !p.empty() && !std::filesystem::exists(p, error); p = p.parent_path()) {
     top = p;
     if (p == p.parent_path()) break;
   }
+  return top;
+}
+
+constexpr int kLockHeld = -1;      // another process holds the lock
+constexpr int kLockFailed = -2;    // the lock file cannot be made (errno says why)
+
+/// Takes the lock file `lock` (flock, exclusive): its descriptor, kLockHeld or kLockFailed.
+/// The holder removes the file when it lets go, so a lock taken on a file no longer under that
+/// name is let go and the name tried again.
+int take_lock(const std::filesystem::path& lock) {
+  for (int attempt = 0; attempt < 16; ++attempt) {
+    const int fd = ::open(lock.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd < 0) return kLockFailed;
+    if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+      ::close(fd);
+      return kLockHeld;
+    }
+    struct stat held {}, named {};
+    if (::fstat(fd, &held) == 0 && ::stat(lock.c_str(), &named) == 0 && held.st_dev == named.st_dev &&
+        held.st_ino == named.st_ino) {
+      // The process id, for the message of a run that finds the lock taken (best effort).
+      const std::string pid = std::to_string(::getpid()) + "\n";
+      if (::ftruncate(fd, 0) == 0) [[maybe_unused]] const auto written = ::write(fd, pid.data(), pid.size());
+      return fd;
+    }
+    ::close(fd);
+  }
+  return kLockHeld;
+}
+
+}  // namespace
+
+CreatedDirectoryGuard::CreatedDirectoryGuard(const std::filesystem::path& directory) {
+  if (directory.empty()) throw InputError("", 0, "--out", "an empty output directory");
+  const std::filesystem::path top = top_missing_ancestor(directory);
+  std::error_code error;
   std::filesystem::create_directories(directory, error);
   if (error || !std::filesystem::is_directory(directory))
     throw InputError(directory.string(), 0, "", "cannot create output directory: " + error.message());
@@ -112,26 +151,46 @@ OutputDirectory::OutputDirectory(const std::filesystem::path& directory) {
   if (std::filesystem::exists(final_, error) && !std::filesystem::is_directory(final_, error))
     throw InputError(final_.string(), 0, "--out", "exists and is not a directory");
   const std::filesystem::path parent = final_.has_parent_path() ? final_.parent_path() : ".";
-  for (std::filesystem::path p = std::filesystem::absolute(parent, error);
-       !p.empty() && !std::filesystem::exists(p, error); p = p.parent_path()) {
-    created_parent_ = p;
-    if (p == p.parent_path()) break;
-  }
+  created_parent_ = top_missing_ancestor(parent);
   std::error_code made;
   std::filesystem::create_directories(parent, made);
-  temporary_ = sibling(final_, "tmp");
-  if (!made) std::filesystem::create_directory(temporary_, made);
-  if (made || !std::filesystem::is_directory(temporary_, error)) {
+  auto refuse = [&](const std::string& reason) {
     if (!created_parent_.empty()) std::filesystem::remove_all(created_parent_, error);
-    throw InputError(final_.string(), 0, "--out", "cannot create output directory: " + made.message());
+    throw InputError(final_.string(), 0, "--out", reason);
+  };
+  if (made) refuse("cannot create output directory: " + made.message());
+  lock_ = final_;
+  lock_ += ".lock";
+  lock_fd_ = take_lock(lock_);
+  if (lock_fd_ == kLockFailed) refuse("cannot create its lock file " + lock_.string() + ": " + std::strerror(errno));
+  if (lock_fd_ == kLockHeld) {
+    std::string holder;
+    std::getline(std::ifstream(lock_), holder);
+    refuse("is being written by another run" + (holder.empty() ? std::string() : " (process " + holder + ")") +
+           "; wait for it to end or choose another --out");
+  }
+  temporary_ = sibling(final_, "tmp");
+  std::filesystem::create_directory(temporary_, made);
+  if (made || !std::filesystem::is_directory(temporary_, error)) {
+    release_lock();
+    refuse("cannot create output directory: " + made.message());
   }
 }
 
 OutputDirectory::~OutputDirectory() {
-  if (committed_) return;
-  std::error_code ignored;
-  std::filesystem::remove_all(temporary_, ignored);
-  if (!created_parent_.empty()) std::filesystem::remove_all(created_parent_, ignored);
+  if (!committed_) {
+    std::error_code ignored;
+    std::filesystem::remove_all(temporary_, ignored);
+    release_lock();
+    if (!created_parent_.empty()) std::filesystem::remove_all(created_parent_, ignored);
+  }
+}
+
+void OutputDirectory::release_lock() {
+  if (lock_fd_ < 0) return;
+  ::unlink(lock_.c_str());  // before letting go: a run that then takes the lock made its own file
+  ::close(lock_fd_);
+  lock_fd_ = -1;
 }
 
 void OutputDirectory::commit() {
@@ -145,6 +204,7 @@ void OutputDirectory::commit() {
     std::filesystem::rename(temporary_, final_);
   }
   committed_ = true;
+  release_lock();
 }
 
 CsvLine& CsvLine::operator<<(std::string_view text) {

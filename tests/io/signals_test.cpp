@@ -57,25 +57,28 @@ TEST(Signals, AnInterruptedRunLeavesTheOutputOfThePreviousRunAsItWas) {
   expect_nothing_left(dir, "out");
 }
 
-TEST(OutputDirectory, TwoRunsOnOneOutNeverMix) {
-  // Two runs with different seeds at once on one --out: the directory is the whole output of
-  // one of them (the last to finish), flights and metrics alike, and nothing else is left.
+TEST(OutputDirectory, ASecondRunOnOneOutIsRefusedWhileTheFirstRuns) {
+  // A long run holds --out; a second run on it is refused with exit 2 and leaves it alone; once
+  // the first is stopped, nothing of either is left and the directory is free.
   testing::TemporaryDirectory dir;
-  const std::string out = dir.file("out"), cli = "'" + std::string(COPTERHEALTH_CLI) + "'";
-  const std::string args = " run --no-figures --set duration=10 --out '" + out + "' > /dev/null 2>&1";
-  testing::write_file(dir.file("log.sh"), cli + " --version >/dev/null; " + cli + args + " --seed 5 & " + cli + args +
-                                              " --seed 6 & wait\n");
-  ASSERT_EQ(std::system(("sh '" + dir.file("log.sh") + "'").c_str()), 0);
-  const std::string metrics = testing::read_file(out + "/metrics.json");
-  const bool five = metrics.find("\"seed\": 5") != std::string::npos;
-  ASSERT_TRUE(five || metrics.find("\"seed\": 6") != std::string::npos) << metrics;
-  const std::string solo = dir.file("solo");
-  ASSERT_EQ(testing::run_cli("run --no-figures --set duration=10 --seed " + std::string(five ? "5" : "6") + " --out '" +
-                             solo + "'").exit_code, 0);
-  for (const char* file : {"/ekf/flight.csv", "/classic_imm/flight.csv", "/modified_imm/flight.csv", "/scenario.yaml"})
-    EXPECT_EQ(testing::read_file(out + file), testing::read_file(solo + file)) << file;
-  std::filesystem::remove_all(solo);
-  expect_nothing_left(dir, "out");
+  const std::string out = dir.file("out");
+  const std::string script = "'" + std::string(COPTERHEALTH_CLI) + "' run --no-figures --set duration=1000 --out '" +
+                             out + "' > /dev/null 2>&1 &\npid=$!\n"
+                             "while [ ! -e '" + out + ".lock' ]; do sleep 0.05; done\n'" +
+                             std::string(COPTERHEALTH_CLI) + "' run --no-figures --set duration=1 --out '" + out +
+                             "' > '" + dir.file("log") + "' 2>&1\necho $?\nkill -TERM $pid\nwait $pid\n";
+  testing::write_file(dir.file("log.sh"), script);
+  FILE* pipe = popen(("sh '" + dir.file("log.sh") + "'").c_str(), "r");
+  ASSERT_NE(pipe, nullptr);
+  char text[32] = {};
+  const bool read = std::fgets(text, sizeof text, pipe) != nullptr;
+  pclose(pipe);
+  ASSERT_TRUE(read);
+  EXPECT_EQ(std::stoi(text), 2) << testing::read_file(dir.file("log"));
+  EXPECT_NE(testing::read_file(dir.file("log")).find("is being written by another run (process "), std::string::npos)
+      << testing::read_file(dir.file("log"));
+  expect_nothing_left(dir);
+  EXPECT_EQ(testing::run_cli("run --no-figures --set duration=1 --out '" + out + "'").exit_code, 0);
 }
 
 TEST(Signals, SigintStopsACampaignAndRemovesItsOutput) {

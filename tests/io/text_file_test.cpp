@@ -66,5 +66,28 @@ TEST(OutputDirectory, ReplacesAnEarlierOutputOnlyWhenCommitted) {
   EXPECT_THROW(OutputDirectory(dir.file("file")), InputError);
 }
 
+TEST(OutputDirectory, IsRefusedToASecondClaimWhileTheFirstHoldsIt) {
+  testing::TemporaryDirectory dir;
+  const std::filesystem::path out = dir.path() / "out";
+  {
+    OutputDirectory first(out);
+    EXPECT_TRUE(std::filesystem::exists(dir.path() / "out.lock"));
+    try {
+      OutputDirectory second(out);
+      ADD_FAILURE() << "a second claim on one directory was granted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("is being written by another run"), std::string::npos) << e.what();
+    }
+    testing::write_file((first.path() / "x").string(), "first");
+    first.commit();
+    EXPECT_FALSE(std::filesystem::exists(dir.path() / "out.lock"));  // let go at the commit
+    OutputDirectory third(out);  // the directory is free again
+  }
+  EXPECT_EQ(testing::read_file((out / "x").string()), "first");
+  std::size_t entries = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(dir.path())) entries += entry.path() == out ? 1 : 100;
+  EXPECT_EQ(entries, 1u);  // neither a lock file nor a temporary directory is left
+}
+
 }  // namespace
 }  // namespace copterhealth::io

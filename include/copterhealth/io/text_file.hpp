@@ -67,8 +67,9 @@ class CreatedDirectoryGuard {
 /// directory beside it (path(): DIR.tmp-PID-N), and commit() puts that in place of DIR by
 /// renaming; a DIR that existed is replaced whole, and removed only once the new one is in
 /// place. Unless commit() is called, the destructor removes the temporary directory (and any
-/// parent it made), so a refused, failed or interrupted run leaves DIR as it was; two runs on
-/// one DIR never mix (the last to commit wins).
+/// parent it made), so a refused, failed or interrupted run leaves DIR as it was. DIR is locked
+/// for the object's lifetime (flock on DIR.lock beside it, removed when let go): a second run
+/// on one DIR is refused (InputError) while the first is running.
 class OutputDirectory {
  public:
   /// InputError naming the path when it is empty, `.` or `..`, an existing non-directory, or
@@ -85,7 +86,11 @@ class OutputDirectory {
  private:
   std::filesystem::path final_, temporary_;
   std::filesystem::path created_parent_;  // the top-most missing parent this object made
+  std::filesystem::path lock_;            // DIR.lock
+  int lock_fd_ = -1;                      // held while >= 0
   bool committed_ = false;
+
+  void release_lock();
 };
 
 /// Shortest text that reads back as exactly `value` ("nan" never appears: callers print
