@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 #include <vector>
 
 #include <Eigen/Eigenvalues>
@@ -82,6 +83,30 @@ TEST(Imm, TwoStepsDerivedByHand) {
   EXPECT_NEAR(imm.mean()[0], 2.1222702903504054, kTolerance);
   EXPECT_NEAR(imm.covariance()(0, 0), 0.6907848502384328, kTolerance);
   EXPECT_NEAR(std::exp(imm.log_mode_probabilities()[1]), 0.4755702122349266, kTolerance);
+}
+
+TEST(Imm, PredictThenUpdateIsOneStepAndShowsThePredictions) {
+  // The model and numbers of TwoStepsDerivedByHand; its step 2 as predict() and update().
+  const LinearJumpMarkovModel model(std::vector{scalar_mode(1, 1, 0.5, 1), scalar_mode(1, 1, 2.0, 1)});
+  Eigen::MatrixXd Pi(2, 2);
+  Pi << 0.9, 0.1, 0.2, 0.8;
+  Imm<LinearJumpMarkovModel> imm(model, classic_imm_options(), Pi, Eigen::Vector2d(0.5, 0.5), scalar(0.0),
+                                 Eigen::MatrixXd::Identity(1, 1));
+  constexpr double kTolerance = 1e-14;
+  EXPECT_THROW(imm.update(scalar(1.0)), std::logic_error);  // no prediction yet
+  ASSERT_EQ(imm.step({}, scalar(1.0)), FilterStatus::ok);
+  imm.predict({});
+  // Mode j's prediction is its mixed estimate moved by F = 1 with Q_j added (hand values above).
+  EXPECT_NEAR(imm.mode_mean(0)[0], 0.6201225557480458, kTolerance);
+  EXPECT_NEAR(imm.mode_covariance(0)(0, 0), 1.1227360218604194, kTolerance);
+  EXPECT_NEAR(imm.mode_mean(1)[0], 0.7271955317827613, kTolerance);
+  EXPECT_NEAR(imm.mode_covariance(1)(0, 0), 0.7300961582446761 + 2.0, kTolerance);
+  ASSERT_EQ(imm.update(scalar(3.0)), FilterStatus::ok);
+  EXPECT_NEAR(imm.mode_mean(0)[0], 1.8788632125033757, kTolerance);
+  EXPECT_NEAR(imm.mode_probabilities()[0], 0.5244297877650734, kTolerance);
+  EXPECT_NEAR(imm.mean()[0], 2.1222702903504054, kTolerance);
+  EXPECT_NEAR(imm.covariance()(0, 0), 0.6907848502384328, kTolerance);
+  EXPECT_THROW(imm.update(scalar(3.0)), std::logic_error);  // one update per prediction
 }
 
 TEST(Imm, RecognisesTheMostLikelyModeAtTheThreshold) {

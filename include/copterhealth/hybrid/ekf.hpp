@@ -253,7 +253,13 @@ void ekf_predict(const Model& model, int mode, const typename Model::Input& u,
 /// instead, when `previous_reading` has a value for it (the last fresh reading of that row);
 /// without one the row is an ordinary row of that mode.
 ///
-/// On failure (x, P) are left at the prediction they came in with.
+/// On failure (x, P) are left at the prediction they came in with. The update checks its
+/// innovation covariance S, but a P whose condition number is beyond double precision (a
+/// diverged estimate: entries of 1e60 next to 1e-2) can pass that check and still come out of
+/// the Joseph form indefinite. So the posterior is checked too: x and P finite, no negative
+/// variance and no correlation beyond 1, up to rounding (O(N^2), detail::posterior_valid). If
+/// not, the status is covariance_not_positive_semidefinite, the log-likelihood -inf and (x, P)
+/// the prediction, as for any failed update. docs/robustness.md, "Numerical robustness".
 template <HybridModel Model>
 UpdateReport ekf_update(const Model& model, int mode, ObservationPolicy policy,
                         const typename Model::Measurement& y, typename Model::State& x,
@@ -262,9 +268,8 @@ UpdateReport ekf_update(const Model& model, int mode, ObservationPolicy policy,
 
 namespace detail {
 
-/// ekf_update, except that on failure (x, P) may be left part-updated: the caller, which holds
-/// a copy of the prediction, restores it (one copy per mode and step instead of two on the hot
-/// path, where ekf_cycle keeps its own copy for the posterior check).
+/// ekf_update without the posterior check, and on failure (x, P) may be left part-updated: the
+/// caller, which holds a copy of the prediction, restores it.
 template <HybridModel Model>
 UpdateReport update_in_place(const Model& model, int mode, ObservationPolicy policy,
                              const typename Model::Measurement& y, typename Model::State& x,
@@ -370,33 +375,6 @@ UpdateReport ekf_update(const Model& model, int mode, ObservationPolicy policy,
                         Covariance<Model::kStateDim>& P, const typename Model::Measurement* previous_reading) {
   const typename Model::State x_predicted = x;
   const Covariance<Model::kStateDim> P_predicted = P;
-  const UpdateReport report = detail::update_in_place(model, mode, policy, y, x, P, previous_reading);
-  if (report.status != FilterStatus::ok) {
-    x = x_predicted;
-    P = P_predicted;
-  }
-  return report;
-}
-
-/// One full mode-matched cycle (Table 2 steps 2.1-2.7 and 3.1): predict with u(k), update with
-/// y(k). On entry (x, P) is the estimate the cycle starts from (x0_j, P0_j); on exit the
-/// posterior (x_j(k|k), P_j(k|k)), or the prediction if the update failed.
-///
-/// The update checks its innovation covariance S, but a P whose condition number is beyond
-/// double precision (a diverged estimate: entries of 1e60 next to 1e-2) can pass that check and
-/// still come out of the Joseph form indefinite. So the cycle also checks the posterior: x and
-/// P finite, no negative variance and no correlation beyond 1, up to rounding (O(N^2),
-/// detail::posterior_valid). If not, the status is covariance_not_positive_semidefinite, the
-/// log-likelihood -inf and (x, P) the prediction, as for any failed update. docs/robustness.md,
-/// "Numerical robustness".
-template <HybridModel Model>
-UpdateReport ekf_cycle(const Model& model, int mode, ObservationPolicy policy,
-                       const typename Model::Input& u, const typename Model::Measurement& y,
-                       typename Model::State& x, Covariance<Model::kStateDim>& P,
-                       const typename Model::Measurement* previous_reading = nullptr) {
-  ekf_predict(model, mode, u, x, P);
-  const typename Model::State x_predicted = x;
-  const Covariance<Model::kStateDim> P_predicted = P;
   UpdateReport report = detail::update_in_place(model, mode, policy, y, x, P, previous_reading);
   if (report.status == FilterStatus::ok && !detail::posterior_valid(x, P)) {
     report.status = FilterStatus::covariance_not_positive_semidefinite;
@@ -407,6 +385,18 @@ UpdateReport ekf_cycle(const Model& model, int mode, ObservationPolicy policy,
     P = P_predicted;
   }
   return report;
+}
+
+/// One full mode-matched cycle (Table 2 steps 2.1-2.7 and 3.1): predict with u(k), update with
+/// y(k). On entry (x, P) is the estimate the cycle starts from (x0_j, P0_j); on exit the
+/// posterior (x_j(k|k), P_j(k|k)), or the prediction if the update failed.
+template <HybridModel Model>
+UpdateReport ekf_cycle(const Model& model, int mode, ObservationPolicy policy,
+                       const typename Model::Input& u, const typename Model::Measurement& y,
+                       typename Model::State& x, Covariance<Model::kStateDim>& P,
+                       const typename Model::Measurement* previous_reading = nullptr) {
+  ekf_predict(model, mode, u, x, P);
+  return ekf_update(model, mode, policy, y, x, P, previous_reading);
 }
 
 /// The single-mode EKF: the paper's SCS baseline, which assumes one mode (normally the healthy

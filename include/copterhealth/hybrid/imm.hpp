@@ -109,8 +109,36 @@ class Imm {
   /// "no reading this step". Returns the status (also status()): not ok if some mode's filter
   /// failed numerically; that mode then keeps its prediction and gets likelihood zero.
   FilterStatus step(const Input& u, const Measurement& y) {
+    predict(u);
+    return update(y);
+  }
+
+  /// The first half of step(): interaction (Table 2 step 1) and each mode's prediction with
+  /// u(k) (steps 2.1-2.2). mode_mean(j) and mode_covariance(j) are then the predictions.
+  void predict(const Input& u) {
     interact();
-    filter(u, y);
+    for (int j = 0; j < mode_count_; ++j) {
+      const std::size_t jj = index(j);
+      x_[jj] = mixed_x_[jj];
+      P_[jj] = mixed_P_[jj];
+      ekf_predict(model_, j, u, x_[jj], P_[jj]);
+    }
+    predicted_ = true;
+  }
+
+  /// The second half of step(), after predict(): each mode's update with y(k) (Table 2 steps
+  /// 2.3-2.7, 3.1), mode probabilities, fusion, mode recognition and the transition-matrix
+  /// update. Throws std::logic_error when predict() has not been called since the last update.
+  FilterStatus update(const Measurement& y) {
+    if (!predicted_) throw std::logic_error("Imm::update: predict() must come first in every cycle");
+    predicted_ = false;
+    status_ = FilterStatus::ok;
+    for (int j = 0; j < mode_count_; ++j) {
+      const std::size_t jj = index(j);
+      const UpdateReport report = ekf_update(model_, j, options_.policy, y, x_[jj], P_[jj], &last_reading_);
+      log_likelihood_[j] = report.log_likelihood;  // -inf on failure: the mode is not believed
+      if (report.status != FilterStatus::ok && status_ == FilterStatus::ok) status_ = report.status;
+    }
     // The last fresh reading of every row, for modes that explain a row as stuck.
     for (Eigen::Index i = 0; i < y.size(); ++i)
       if (!std::isnan(y[i])) last_reading_[i] = y[i];
@@ -212,19 +240,6 @@ class Imm {
     }
   }
 
-  /// Table 2 step 2 and step 3.1: each mode's EKF from (x0_j, P0_j).
-  void filter(const Input& u, const Measurement& y) {
-    status_ = FilterStatus::ok;
-    for (int j = 0; j < mode_count_; ++j) {
-      const std::size_t jj = index(j);
-      x_[jj] = mixed_x_[jj];
-      P_[jj] = mixed_P_[jj];
-      const UpdateReport report = ekf_cycle(model_, j, options_.policy, u, y, x_[jj], P_[jj], &last_reading_);
-      log_likelihood_[j] = report.log_likelihood;  // -inf on failure: the mode is not believed
-      if (report.status != FilterStatus::ok && status_ == FilterStatus::ok) status_ = report.status;
-    }
-  }
-
   /// Table 2 step 3.2 in the log domain: log mu_j(k) = log mu_j(k|k-1) + log L_j - log c,
   /// c = sum_i mu_i(k|k-1) L_i; then the floor.
   void update_mode_probabilities() {
@@ -317,6 +332,7 @@ class Imm {
   int recognised_mode_ = -1;
   int last_recognised_mode_ = 0;  // q(k-1) of Table 3 step 5.1
   FilterStatus status_ = FilterStatus::ok;
+  bool predicted_ = false;  // predict() has run since the last update()
 };
 
 }  // namespace copterhealth::hybrid
