@@ -3,6 +3,7 @@
 // mixture validation and health degree, the ULog reader); errors are the library's, with the
 // CLI's messages: InputError -> copterhealth.InputError (a ValueError), NumericalError ->
 // copterhealth.NumericalError (a RuntimeError).
+#include <pybind11/eigen.h>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
@@ -22,7 +23,10 @@
 #include "copterhealth/evaluation/log_evaluation.hpp"
 #include "copterhealth/evaluation/recorded_steps.hpp"
 #include "copterhealth/health/region_probability.hpp"
+#include "copterhealth/hybrid/imm.hpp"
+#include "copterhealth/hybrid/linear_model.hpp"
 #include "copterhealth/io/fieldtest_json.hpp"
+#include "copterhealth/io/linear_model_json.hpp"
 #include "copterhealth/io/flight_file.hpp"
 #include "copterhealth/io/log_flight_csv.hpp"
 #include "copterhealth/io/mixture_json.hpp"
@@ -541,6 +545,119 @@ py::object score(const py::object& labels, const py::object& flight, const py::o
   return to_python(io::score_files(cases, options));
 }
 
+// ---------------------------------------------------------------------------------------------
+// LinearImm: the IMM on a user's own linear jump-Markov model, one predict and update at a time
+
+/// A NumPy-convertible value (a number, a vector, a matrix of rows) as JSON numbers.
+nlohmann::ordered_json json_numbers(const py::handle& value, const std::string& field) {
+  const DoubleArray array = DoubleArray::ensure(value);
+  if (!array || array.ndim() > 2)
+    throw InputError("LinearImm", 0, field, "expected a number, a vector or a matrix of numbers");
+  if (array.ndim() == 0) return array.data()[0];
+  nlohmann::ordered_json out = nlohmann::ordered_json::array();
+  if (array.ndim() == 1) {
+    for (py::ssize_t i = 0; i < array.shape(0); ++i) out.push_back(array.at(i));
+    return out;
+  }
+  for (py::ssize_t i = 0; i < array.shape(0); ++i) {
+    nlohmann::ordered_json row = nlohmann::ordered_json::array();
+    for (py::ssize_t j = 0; j < array.shape(1); ++j) row.push_back(array.at(i, j));
+    out.push_back(std::move(row));
+  }
+  return out;
+}
+
+/// The `imm` verb's model.json from its Python form, read by the verb's own reader, so that
+/// every check and message is the file's (fields named as in model.json).
+io::LinearImmProblem linear_problem(const py::object& modes, const py::object& transition, const py::object& mu0,
+                                    const py::object& x0, const py::object& P0, double dt) {
+  nlohmann::ordered_json model;
+  model["dt"] = dt;
+  const nlohmann::ordered_json x0_json = json_numbers(x0, "x0");
+  model["n"] = x0_json.is_array() ? x0_json.size() : 1;
+  model["m"] = 0;
+  model["modes"] = nlohmann::ordered_json::array();
+  std::size_t j = 0;
+  for (const auto mode : modes) {
+    const std::string prefix = "modes[" + std::to_string(j++) + "].";
+    if (!py::isinstance<py::dict>(mode))
+      throw InputError("LinearImm", 0, prefix.substr(0, prefix.size() - 1), "expected a dict with F, H, Q and R");
+    nlohmann::ordered_json matrices;
+    for (const char* key : {"F", "H", "Q", "R"}) {
+      const py::dict entries = mode.cast<py::dict>();
+      if (!entries.contains(key)) throw InputError("LinearImm", 0, prefix + key, "missing");
+      matrices[key] = json_numbers(entries[key], prefix + key);
+    }
+    model["modes"].push_back(std::move(matrices));
+  }
+  if (!model["modes"].empty() && model["modes"][0]["H"].is_array()) model["m"] = model["modes"][0]["H"].size();
+  model["transition"] = json_numbers(transition, "transition");
+  model["x0"] = x0_json;
+  model["P0"] = json_numbers(P0, "P0");
+  model["mu0"] = json_numbers(mu0, "mu0");
+  return io::parse_linear_model_json(model.dump(), "LinearImm");
+}
+
+class LinearImm {
+ public:
+  using Filter = hybrid::Imm<hybrid::LinearJumpMarkovModel>;
+
+  LinearImm(const py::object& modes, const py::object& transition, const py::object& mu0, const py::object& x0,
+            const py::object& P0, const std::string& variant, double dt)
+      : problem_(linear_problem(modes, transition, mu0, x0, P0, dt)),
+        filter_(problem_.model, options_for(variant), problem_.transition, problem_.mu0, problem_.x0, problem_.P0) {}
+
+  void predict() { filter_.predict({}); }
+
+  void update(const py::object& z) {
+    const DoubleArray array = DoubleArray::ensure(z);
+    const int m = problem_.model.measurement_dim();
+    if (!array || array.ndim() != 1 || array.shape(0) != m)
+      throw InputError("LinearImm.update", 0, "z", "expected " + std::to_string(m) + " numbers (NaN: no reading)" +
+                                                        (array ? ", got shape " + shape_text(array) : std::string()));
+    const Eigen::VectorXd y = Eigen::Map<const Eigen::VectorXd>(array.data(), m);
+    const hybrid::FilterStatus status = filter_.update(y);
+    if (status != hybrid::FilterStatus::ok)
+      throw NumericalError("LinearImm.update: " + std::string(hybrid::to_string(status)));
+  }
+
+  Eigen::VectorXd x() const { return filter_.mean(); }
+  Eigen::MatrixXd P() const { return filter_.covariance(); }
+  Eigen::VectorXd mu() const { return filter_.mode_probabilities(); }
+  int mode() const { return filter_.recognised_mode(); }
+  Eigen::MatrixXd transition() const { return filter_.transition(); }
+  Eigen::MatrixXd mode_x() const {
+    Eigen::MatrixXd out(filter_.mode_count(), problem_.model.state_dim());
+    for (int j = 0; j < filter_.mode_count(); ++j) out.row(j) = filter_.mode_mean(j).transpose();
+    return out;
+  }
+  py::array_t<double> mode_P() const {
+    const int r = filter_.mode_count(), n = problem_.model.state_dim();
+    py::array_t<double> out({r, n, n});
+    auto view = out.mutable_unchecked<3>();
+    for (int j = 0; j < r; ++j)
+      for (int a = 0; a < n; ++a)
+        for (int b = 0; b < n; ++b) view(j, a, b) = filter_.mode_covariance(j)(a, b);
+    return out;
+  }
+  Eigen::VectorXd log_likelihood() const {
+    Eigen::VectorXd out(filter_.mode_count());
+    for (int j = 0; j < filter_.mode_count(); ++j) out[j] = filter_.mode_log_likelihood(j);
+    return out;
+  }
+
+ private:
+  static hybrid::ImmOptions options_for(const std::string& variant) {
+    // As the `imm` verb: a linear model has no suspect rows, so every policy is the same.
+    if (variant == "classic") return hybrid::classic_imm_options(hybrid::ObservationPolicy::drop);
+    if (variant == "modified") return hybrid::modified_imm_options(hybrid::ObservationPolicy::drop);
+    throw InputError("LinearImm", 0, "variant", "expected classic or modified, got '" + variant + "'");
+  }
+
+  io::LinearImmProblem problem_;
+  Filter filter_;
+};
+
 }  // namespace
 }  // namespace copterhealth::python
 
@@ -640,4 +757,36 @@ pM (3,) the mission point (default the scenario's). Returns the state estimate x
       .def_property_readonly("k", &Estimator::k, "steps taken")
       .def_property_readonly("t", &Estimator::t, "time of the last step [s]")
       .def_property_readonly("name", &Estimator::name);
+
+  py::class_<LinearImm>(m, "LinearImm", R"(The IMM on your own linear jump-Markov model, one cycle at a time, like
+FilterPy's IMMEstimator; the same filter as `copterhealth imm` (docs/imm.md). In mode j,
+x(k) = F_j x(k-1) + w, w ~ N(0, Q_j) and z(k) = H_j x(k) + v, v ~ N(0, R_j).
+
+modes: a list of dicts of NumPy arrays {"F": (n,n), "H": (m,n), "Q": (n,n), "R": (m,m)}
+(model.json's "modes"); transition: (r,r), transition[i, j] = P(next mode j | mode i), rows
+summing to 1; mu0 (r,): initial mode probabilities; x0 (n,), P0 (n,n): every mode's start;
+variant: "classic" (Table 2) or "modified" (Table 3: mixed-no-spread covariance, relabelled
+transition matrix); dt: informative only. Checked as model.json is: a ValueError names the field.
+
+Each cycle is predict() then update(z).)")
+      .def(py::init<const py::object&, const py::object&, const py::object&, const py::object&, const py::object&,
+                    const std::string&, double>(),
+           py::arg("modes"), py::arg("transition"), py::arg("mu0"), py::arg("x0"), py::arg("P0"),
+           py::arg("variant") = "classic", py::arg("dt") = 1.0)
+      .def("predict", &LinearImm::predict,
+           "Mixing with mu and the transition matrix, then each mode's prediction: mode_x and mode_P are the predictions.")
+      .def("update", &LinearImm::update, py::arg("z"),
+           R"(Each mode's Kalman update with z (m,), NaN entries being no reading; then the mode
+probabilities, the fused estimate and, for the modified variant, the transition matrix. After
+predict(); a NumericalError if a mode's update failed numerically.)")
+      .def_property_readonly("x", &LinearImm::x, "fused state estimate (n,)")
+      .def_property_readonly("P", &LinearImm::P, "its covariance, the spread of the modes included (n,n)")
+      .def_property_readonly("mu", &LinearImm::mu, "mode probabilities (r,)")
+      .def_property_readonly("mode_x", &LinearImm::mode_x, "each mode's estimate (r,n): after update the posterior")
+      .def_property_readonly("mode_P", &LinearImm::mode_P, "each mode's covariance (r,n,n)")
+      .def_property_readonly("log_likelihood", &LinearImm::log_likelihood,
+                             "each mode's log-likelihood of the last z (r,); -inf where the update failed")
+      .def_property_readonly("mode", &LinearImm::mode,
+                             "the recognised mode, 0-based: the most probable if its probability reaches 0.9, else -1")
+      .def_property_readonly("transition", &LinearImm::transition, "the transition matrix the next cycle mixes with (r,r)");
 }

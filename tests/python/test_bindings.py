@@ -511,6 +511,65 @@ def test_the_worked_example_of_docs_python_md_runs_as_written(tmp_path):
     assert figure.startswith(b"\x89PNG\r\n\x1a\n") and len(figure) > 20000
 
 
+def test_the_linear_imm_example_of_docs_python_md_matches_the_cli(tmp_path):
+    text = (ROOT / "docs" / "python.md").read_text()
+    block = text.split("## Your own model")[1].split("```python\n")[1].split("```")[0]
+    environment = dict(os.environ, PYTHONPATH=str(BUILD / "python"), COPTERHEALTH_CLI=str(CLI))
+    completed = subprocess.run([sys.executable, "-c", block], cwd=tmp_path, env=environment,
+                               capture_output=True, text=True, timeout=120)
+    assert completed.returncode == 0, completed.stderr
+    difference = float(completed.stdout.split("largest difference from copterhealth imm:")[1])
+    assert difference <= 1e-12, completed.stdout
+
+
+def linear_imm_of(model_path, variant):
+    model = json.loads(model_path.read_text())
+    modes = [{key: np.array(value) for key, value in mode.items()} for mode in model["modes"]]
+    return copterhealth.LinearImm(modes, np.array(model["transition"]), np.array(model["mu0"]),
+                                  np.array(model["x0"]), np.array(model["P0"]), variant=variant)
+
+
+@pytest.mark.parametrize("variant", ["classic", "modified"])
+@pytest.mark.parametrize("case", ["cv1d-two-process-noises", "sensors3d-four-modes-missing", "turn2d-three-modes"])
+def test_linear_imm_steps_as_the_imm_verb(tmp_path, case, variant):
+    data = ROOT / "tests" / "data" / "imm" / case
+    run_cli("imm", "--model", data / "model.json", "--measurements", data / "z.csv", "--variant", variant,
+            "--out", tmp_path / "est.csv")
+    expected = read_csv(tmp_path / "est.csv")
+    readings = read_csv(data / "z.csv")
+    imm = linear_imm_of(data / "model.json", variant)
+    r, n = imm.mu.size, imm.x.size
+    m = len(readings) - 1
+    for row in range(len(readings["k"])):
+        imm.predict()
+        assert imm.mode_x.shape == (r, n) and imm.mode_P.shape == (r, n, n)
+        imm.update(np.array([readings[f"z{i}"][row] for i in range(m)]))
+        got = np.concatenate([imm.mu, imm.x, np.diag(imm.P)])
+        want = np.array([expected[f"mu_{j}"][row] for j in range(r)] + [expected[f"x_{i}"][row] for i in range(n)] +
+                        [expected[f"Pdiag_{i}"][row] for i in range(n)])
+        assert np.abs(got - want).max() <= 1e-12, (case, row)
+    np.testing.assert_allclose(imm.mode_x.T @ imm.mu, imm.x, atol=1e-12)  # the fused mean (Table 2 step 4.1)
+    assert abs(imm.transition.sum(axis=1) - 1).max() < 1e-12
+
+
+def test_linear_imm_refuses_what_model_json_refuses():
+    one = {"F": [[1.0]], "H": [[1.0]], "Q": [[1.0]], "R": [[1.0]]}
+    with pytest.raises(copterhealth.InputError, match=r"modes\[0\]\.Q: not positive semi-definite"):
+        copterhealth.LinearImm([dict(one, Q=[[-1.0]])], [[1.0]], [1.0], [0.0], [[1.0]])
+    with pytest.raises(copterhealth.InputError, match=r"modes\[0\]\.R: missing"):
+        copterhealth.LinearImm([{"F": [[1.0]], "H": [[1.0]], "Q": [[1.0]]}], [[1.0]], [1.0], [0.0], [[1.0]])
+    with pytest.raises(copterhealth.InputError, match="transition"):
+        copterhealth.LinearImm([one, one], [[0.5, 0.6], [0.5, 0.5]], [0.5, 0.5], [0.0], [[1.0]])
+    with pytest.raises(copterhealth.InputError, match="variant"):
+        copterhealth.LinearImm([one], [[1.0]], [1.0], [0.0], [[1.0]], variant="fancy")
+    imm = copterhealth.LinearImm([one], [[1.0]], [1.0], [0.0], [[1.0]])
+    with pytest.raises(RuntimeError, match="predict"):
+        imm.update(np.array([1.0]))
+    imm.predict()
+    with pytest.raises(copterhealth.InputError, match="z"):
+        imm.update(np.array([1.0, 2.0]))
+
+
 @pytest.mark.skipif(not (SHARED_LOGS / "px4_fmuv3_quad_mission_rtl.ulg").exists(),
                     reason="shared flight logs not beside the source tree")
 def test_inject_and_score_match_the_cli(tmp_path):
