@@ -817,6 +817,57 @@ def _interval_name(iv):
                              pretty_anomaly(iv.label))
 
 
+def why_h_is_what_it_is(run, estimator):
+    """What H can show on this flight, from flight.csv: (sentence, every step inside the set),
+    or None without the columns. H is the probability that the *estimate's* distribution puts the
+    vehicle within eps of pM, so it can only drop where the estimate leaves the set or its spread
+    reaches eps; and it overstates where the estimate follows faulty readings."""
+    try:
+        px, py, pz, mx, my, mz, ex, ey, ez, vx, vy, vz, H, t = run.flight(
+            estimator, "px", "py", "pz", "pM_x", "pM_y", "pM_z", "est_px", "est_py", "est_pz",
+            "P_px_px", "P_py_py", "P_pz_pz", "H", "t")
+        inside = run.true_event(estimator)
+    except MissingData:
+        return None
+    eps = run.metrics.get("eps")
+    offset = np.stack([px - mx, py - my, pz - mz], axis=1)
+    estimate = np.stack([ex - mx, ey - my, ez - mz], axis=1)
+    box = run.metrics.get("region") == "box"
+    deviation = np.max(np.abs(offset), axis=1) if box else np.linalg.norm(offset, axis=1)
+    estimated = np.max(np.abs(estimate), axis=1) if box else np.linalg.norm(estimate, axis=1)
+    spread = np.sqrt(vx + vy + vz)
+    ok = np.isfinite(H) & np.isfinite(spread)
+    if not ok.any() or not _is_number(eps):
+        return None
+    outside = 1.0 - float(np.mean(inside[ok]))
+    between = float(np.mean((H[ok] > 0.01) & (H[ok] < 0.99)))
+    text = ("%s: the vehicle's largest deviation from pM is %s m against eps = %s m (outside the set "
+            "on %s of the steps); the estimated spread is %s m (median, %s of eps); H lies strictly "
+            "between 0.01 and 0.99 on %s of the steps"
+            % (run.display_name(estimator), _format_number(float(np.max(deviation[ok]))), _short(eps),
+               _format_percent(outside), _format_number(float(np.median(spread[ok])), 2),
+               _format_percent(float(np.median(spread[ok])) / eps, 0), _format_percent(between)))
+    if outside == 0.0:
+        text += (". So H has no drop to show: the vehicle never leaves the set, and with a spread this small "
+                 "against eps H is 1 wherever the estimate is a few spreads inside it")
+    overstated = []
+    for iv in run.intervals:
+        steps = ok & (t > iv.start) & (t <= iv.end)
+        if iv.status == 1 or not steps.any():
+            continue
+        mean_H, share_inside = float(np.mean(H[steps])), float(np.mean(inside[steps]))
+        if mean_H - share_inside >= 0.5:
+            overstated.append("%s: mean H %s while the vehicle is inside on %s, its estimate %s m from pM "
+                              "and the vehicle %s m (medians)"
+                              % (_interval_name(iv), _fixed(mean_H, 2), _format_percent(share_inside, 0),
+                                 _format_number(float(np.median(estimated[steps])), 2),
+                                 _format_number(float(np.median(deviation[steps])), 2)))
+    if overstated:
+        text += (". H overstates where the estimate follows the faulty readings and the controller flies "
+                 "the vehicle away to keep that estimate at pM: " + "; ".join(overstated))
+    return text + ".", outside == 0.0
+
+
 def _verdict(a, b, tie, lower_is_better, words=("better than", "worse than", "about the same as")):
     result = _compare(a, b, tie, lower_is_better)
     return {"better": words[0], "worse": words[1], "about equal": words[2]}[result]
@@ -934,6 +985,12 @@ def reading_of_results(run):
             winners[0], _fixed(best, 4),
             "; within %s of it: %s" % (_fixed(TIE_BRIER, 4), ", ".join(winners[1:]))
             if len(winners) > 1 else ""))
+    never_outside = [e for e in run.estimators if e in briers and (why_h_is_what_it_is(run, e) or ("", False))[1]]
+    if never_outside:
+        lines.append("No step of the flight%s of the %s is outside the set: the forecast \"always healthy\" "
+                     "(H = 1 throughout) would score a Brier score of 0 too, so there the Brier score says "
+                     "nothing about H." % ("s" if len(never_outside) > 1 else "",
+                                           " and the ".join(name(e) for e in never_outside)))
     if lines:
         topics.append(("Calibration of the health degree", lines))
 
@@ -953,6 +1010,9 @@ def reading_of_results(run):
             text += "; it does not drop (by more than 0.01 below the healthy mean) in %s" % \
                 "; ".join(_interval_name(iv) for iv in flat)
         lines.append(text + ".")
+        why = why_h_is_what_it_is(run, e)
+        if why:
+            lines.append(why[0])
     if lines:
         topics.append(("Does H drop during anomalies?", lines))
 

@@ -232,6 +232,42 @@ def test_reading_compares_brier_scores(report):
     assert "H of the modified IMM (SHS) is better than the 0/1 rule" in html
 
 
+def _rewrite_flight(path, change):
+    """Rewrites flight.csv row by row: change(row) edits the dict of one row in place."""
+    lines = path.read_text().splitlines()
+    header = lines[0].split(",")
+    rows = []
+    for line in lines[1:]:
+        row = dict(zip(header, line.split(",")))
+        change(row)
+        rows.append(",".join(row[c] for c in header))
+    path.write_text("\n".join([lines[0]] + rows) + "\n")
+
+
+def test_reading_says_why_h_is_flat_and_where_it_overstates(tmp_path):
+    build_outdir(tmp_path)
+
+    def always_inside(row):  # the vehicle at pM throughout, H = 1
+        row.update(px="0", py="0", pz="-5", H="1")
+
+    def fooled(row):  # in the barometer-lost interval the vehicle is 1 m below pM, H stays 1
+        row.update(H="1", px="0", py="0", est_px="0.01", est_py="0", est_pz="-5.02")
+        row["pz"] = "-6" if float(row["t"]) > 2.0 else "-5"
+
+    _rewrite_flight(tmp_path / "modified_imm" / "flight.csv", always_inside)
+    _rewrite_flight(tmp_path / "ekf" / "flight.csv", fooled)
+    html = Path(make_report.make_report(str(tmp_path), figures=False).html_path).read_text("utf-8")
+    assert "No step of the flight of the modified IMM (SHS) is outside the set" in html
+    assert "says nothing about H" in html
+    assert ("Modified IMM (SHS): the vehicle&#x27;s largest deviation from pM is 0 m against eps = 0.3 m "
+            "(outside the set on 0.0 % of the steps)") in html
+    assert "So H has no drop to show" in html
+    assert ("2–3 s (baro lost): mean H 1.00 while the vehicle is inside on 0 %, its estimate 0.022 m "
+            "from pM and the vehicle 1.0 m (medians)") in html
+    # the GPS-noise interval, inside the set, is not called overstated
+    assert "1–2 s (GPS noise): mean H" not in html
+
+
 def test_missing_metrics_is_a_clear_error(tmp_path):
     completed = subprocess.run([sys.executable, str(SCRIPT), str(tmp_path)], capture_output=True,
                                text=True, timeout=60)
