@@ -23,6 +23,8 @@ add_test(NAME InstalledPackage.ConsumerProjectBuildsAndRuns
   COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/consumer
     -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer -DCXX_COMPILER=${CMAKE_CXX_COMPILER}
     "-DCXX_FLAGS=${CMAKE_CXX_FLAGS}"  # the same compiler and flags (a sanitizer build's library needs them)
+    "-DPYTHON=$<$<TARGET_EXISTS:copterhealth_python>:${Python_EXECUTABLE}>"
+    "-DPYTHON_DIR=${COPTERHEALTH_PYTHON_INSTALL_DIR}"
     -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
 set_tests_properties(InstalledPackage.ConsumerProjectBuildsAndRuns PROPERTIES TIMEOUT 600)
 

@@ -1,7 +1,9 @@
 # The consumer test: install the build to a fresh prefix, configure and build tests/consumer
 # against it with find_package(copterhealth), run it and the installed CLI.
 #   cmake -DBUILD_DIR=<build> -DSOURCE_DIR=<tests/consumer> -DWORK_DIR=<scratch>
-#         [-DCXX_COMPILER=<c++>] [-DCXX_FLAGS=<flags>] -P run.cmake
+#         [-DCXX_COMPILER=<c++>] [-DCXX_FLAGS=<flags>] [-DPYTHON=<python3> -DPYTHON_DIR=<dir>] -P run.cmake
+# With PYTHON (a build with the Python module), the module must be installed in
+# <prefix>/<PYTHON_DIR> and import from there.
 cmake_minimum_required(VERSION 3.20)
 file(REMOVE_RECURSE ${WORK_DIR})
 set(prefix ${WORK_DIR}/prefix)
@@ -30,5 +32,13 @@ endforeach()
 file(GLOB_RECURSE version_file ${prefix}/*/copterhealthConfigVersion.cmake)
 if(NOT version_file)
   message(FATAL_ERROR "not installed: copterhealthConfigVersion.cmake")
+endif()
+if(PYTHON)
+  execute_process(COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${prefix}/${PYTHON_DIR} PYTHONNOUSERSITE=1
+    ${PYTHON} -c "import copterhealth; print(copterhealth.__file__)"
+    OUTPUT_VARIABLE module OUTPUT_STRIP_TRAILING_WHITESPACE COMMAND_ERROR_IS_FATAL ANY)
+  if(NOT module MATCHES "^${prefix}/${PYTHON_DIR}/copterhealth")
+    message(FATAL_ERROR "the Python module imports from '${module}', not from ${prefix}/${PYTHON_DIR}")
+  endif()
 endif()
 message(STATUS "consumer project built and run against ${prefix}")
