@@ -2,7 +2,8 @@
 // member in one benchmark, with the median and the largest member cost as counters, beside the
 // hover mixtures of the case study (BM_MixtureHealthDegree). Run them together:
 //   copterhealth_bench --benchmark_filter='BM_HealthFamily|BM_MixtureHealthDegree'
-// Every call is the flights' own: mixture_probability at kFlightHealthTolerance.
+// The calls are the flights' own (mixture_probability at kFlightHealthTolerance), and for the ball
+// also at full accuracy (tolerance 0, the health-degree verb's), the "ball_full" variants.
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -92,15 +93,23 @@ std::vector<Mixture> components() {
   return out;
 }
 
+/// Every member of the five families, for the median and the largest over all of them.
+std::vector<Mixture> all() {
+  std::vector<Mixture> out;
+  for (const auto& family : {anisotropy(), non_centrality(), spread(), boundary(), components()})
+    out.insert(out.end(), family.begin(), family.end());
+  return out;
+}
+
 /// Times every member of a family on its own; the counters give the median and the largest
 /// member's mean cost per call [µs].
-void run_family(benchmark::State& loop, const std::vector<Mixture>& family, Region region) {
+void run_family(benchmark::State& loop, const std::vector<Mixture>& family, Region region, double tolerance) {
   std::vector<double> seconds(family.size(), 0.0);
   long rounds = 0;
   for (auto _ : loop) {
     for (std::size_t i = 0; i < family.size(); ++i) {
       const auto start = std::chrono::steady_clock::now();
-      benchmark::DoNotOptimize(mixture_probability(region, family[i], Vector3::Zero(), kEps, kFlightHealthTolerance));
+      benchmark::DoNotOptimize(mixture_probability(region, family[i], Vector3::Zero(), kEps, tolerance));
       seconds[i] += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     }
     ++rounds;
@@ -115,18 +124,22 @@ void run_family(benchmark::State& loop, const std::vector<Mixture>& family, Regi
   loop.counters["members"] = static_cast<double>(family.size());
 }
 
-#define COPTERHEALTH_FAMILY(name)                                                                \
-  void BM_HealthFamily_##name(benchmark::State& loop, Region region) {                         \
-    static const std::vector<Mixture> family = name();                                           \
-    run_family(loop, family, region);                                                            \
-  }                                                                                              \
-  BENCHMARK_CAPTURE(BM_HealthFamily_##name, ball, Region::ball)->Unit(benchmark::kMicrosecond);  \
-  BENCHMARK_CAPTURE(BM_HealthFamily_##name, box, Region::box)->Unit(benchmark::kMicrosecond);
+#define COPTERHEALTH_FAMILY(name)                                                                        \
+  void BM_HealthFamily_##name(benchmark::State& loop, Region region, double tolerance) {               \
+    static const std::vector<Mixture> family = name();                                                   \
+    run_family(loop, family, region, tolerance);                                                         \
+  }                                                                                                      \
+  BENCHMARK_CAPTURE(BM_HealthFamily_##name, ball, Region::ball, kFlightHealthTolerance)                  \
+      ->Unit(benchmark::kMicrosecond);                                                                   \
+  BENCHMARK_CAPTURE(BM_HealthFamily_##name, ball_full, Region::ball, 0.0)->Unit(benchmark::kMicrosecond); \
+  BENCHMARK_CAPTURE(BM_HealthFamily_##name, box, Region::box, kFlightHealthTolerance)                    \
+      ->Unit(benchmark::kMicrosecond);
 
 COPTERHEALTH_FAMILY(anisotropy)
 COPTERHEALTH_FAMILY(non_centrality)
 COPTERHEALTH_FAMILY(spread)
 COPTERHEALTH_FAMILY(boundary)
 COPTERHEALTH_FAMILY(components)
+COPTERHEALTH_FAMILY(all)
 
 }  // namespace

@@ -350,6 +350,150 @@ Estimate ball_quadrature(const ReducedBall& ball, int coordinate, double slack) 
   return result;
 }
 
+/// Docs 3.4: an upper bound on P for a mean outside the unit ball (`distance` = |b| > 1). The
+/// ball lies in every slab |u . x| <= 1 of unit normal u, and u . x is normal, so P is at most
+/// that slab's probability; taken for u along the mean and along each principal axis, the least.
+double slab_bound(const ReducedBall& ball, double distance) {
+  double along_mean = 0.0;  // the variance of u . x for u = b / |b|
+  double bound = 1.0;
+  for (int i = 0; i < ball.dims; ++i) {
+    const double b = ball.offset[i], sigma = ball.sigma[i];
+    along_mean += (b / distance) * (b / distance) * sigma * sigma;
+    bound = std::min(bound, normal_interval((-1.0 - b) / sigma, (1.0 - b) / sigma));
+  }
+  const double sigma = std::sqrt(along_mean);
+  if (sigma > 0.0) bound = std::min(bound, normal_interval((-1.0 - distance) / sigma, (1.0 - distance) / sigma));
+  return bound;
+}
+
+/// The n-point Gauss-Hermite rule of the standard normal density (probabilists' Hermite
+/// polynomials): sum_k weights[k] f(nodes[k]) = E f(Z), Z ~ N(0, 1), for every polynomial f of
+/// degree below 2n. By Golub-Welsch: the nodes are the eigenvalues of the Jacobi matrix (zero
+/// diagonal, sqrt(1), .., sqrt(n - 1) beside it), the weights the squared first components of
+/// its unit eigenvectors. Computed once per n (no packaged library has the rule).
+template <int N>
+struct HermiteRule {
+  std::array<double, N> nodes{}, weights{};
+};
+
+template <int N>
+const HermiteRule<N>& hermite_rule() {
+  static const HermiteRule<N> rule = [] {
+    Eigen::Matrix<double, N, N> jacobi = Eigen::Matrix<double, N, N>::Zero();
+    for (int k = 1; k < N; ++k) jacobi(k, k - 1) = jacobi(k - 1, k) = std::sqrt(static_cast<double>(k));
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, N, N>> solver(jacobi);
+    HermiteRule<N> result;
+    for (int k = 0; k < N; ++k) {
+      result.nodes[k] = solver.eigenvalues()[k];
+      result.weights[k] = solver.eigenvectors()(0, k) * solver.eigenvectors()(0, k);
+    }
+    return result;
+  }();
+  return rule;
+}
+
+// The largest slope, in the inner coordinate's standard deviations per outer one, at which the
+// Gauss-Hermite path is tried (docs 3.7): beyond it the ball's boundary crosses the outer
+// coordinates' mass and the rules converge too slowly to be worth their cost.
+constexpr double kMaxHermiteSlope = 2.0;
+
+/// The coordinate to integrate exactly (innermost) for the Gauss-Hermite path: the one whose
+/// interval moves least, in its own standard deviations, as the others range over +-6 of theirs
+/// (docs 3.7); -1 when the others' mean already leaves no room or every slope is too steep.
+int hermite_inner_coordinate(const ReducedBall& ball) {
+  int best = -1;
+  double best_slope = kMaxHermiteSlope;
+  for (int inner = 0; inner < ball.dims; ++inner) {
+    double room = 1.0;  // radius^2 left at the outer coordinates' mean
+    for (int j = 0; j < ball.dims; ++j)
+      if (j != inner) room -= ball.offset[j] * ball.offset[j];
+    if (!(room > 0.0)) continue;
+    double slope = 0.0;
+    for (int j = 0; j < ball.dims; ++j)
+      if (j != inner)
+        slope = std::max(slope, (std::abs(ball.offset[j]) + 6.0 * ball.sigma[j]) * ball.sigma[j] /
+                                    (std::sqrt(room) * ball.sigma[inner]));
+    if (slope <= best_slope) {
+      best_slope = slope;
+      best = inner;
+    }
+  }
+  return best;
+}
+
+/// The N-point Gauss-Hermite rule in each outer coordinate of the reduced ball, the inner one
+/// exact: sum over the nodes of the weights times P(x_inner^2 <= 1 - sum_outer x_j^2).
+template <int N>
+double ball_hermite_sum(const ReducedBall& ball, int inner) {
+  const HermiteRule<N>& rule = hermite_rule<N>();
+  std::array<int, 2> outer{};
+  int outer_count = 0;
+  for (int j = 0; j < ball.dims; ++j)
+    if (j != inner) outer[outer_count++] = j;
+  const double b = ball.offset[inner], sigma = ball.sigma[inner];
+  auto inner_probability = [&](double room) {  // room: the radius^2 the outer coordinates left
+    if (!(room > 0.0)) return 0.0;
+    const Range range = quadratic_range(b, sigma, room - b * b);
+    return normal_interval(range.lo, range.hi);
+  };
+  double sum = 0.0;
+  for (int k = 0; k < N; ++k) {
+    const double x = ball.offset[outer[0]] + ball.sigma[outer[0]] * rule.nodes[k];
+    if (outer_count == 1) {
+      sum += rule.weights[k] * inner_probability(1.0 - x * x);
+      continue;
+    }
+    double row = 0.0;
+    for (int l = 0; l < N; ++l) {
+      const double y = ball.offset[outer[1]] + ball.sigma[outer[1]] * rule.nodes[l];
+      row += rule.weights[l] * inner_probability(1.0 - x * x - y * y);
+    }
+    sum += rule.weights[k] * row;
+  }
+  return sum;
+}
+
+/// Docs 3.7: the ball probability with Gauss-Hermite rules of 8, 12 and 16 points in the first
+/// coordinate (the smallest sigma) only, and ball_quadrature for the other two: for a boundary
+/// that crosses the mass of the second coordinate, where the full rule cannot converge. Taken
+/// as soon as two successive rules agree to `tolerance`; empty otherwise.
+std::optional<Estimate> ball_hermite_outer(const ReducedBall& ball, double tolerance) {
+  if (ball.dims != 3) return std::nullopt;
+  double slack = 1.0;
+  for (int i = 0; i < 3; ++i) slack -= ball.offset[i] * ball.offset[i];
+  const double b = ball.offset[0], sigma = ball.sigma[0];
+  auto sum = [&](const auto& rule) {
+    double total = 0.0;
+    for (std::size_t k = 0; k < rule.nodes.size(); ++k) {
+      const double z = rule.nodes[k];
+      total += rule.weights[k] * ball_quadrature(ball, 1, slack - sigma * z * (2.0 * b + sigma * z)).value;
+    }
+    return total;
+  };
+  double previous = sum(hermite_rule<8>());
+  for (const double next : {sum(hermite_rule<12>()), sum(hermite_rule<16>())}) {
+    if (std::abs(next - previous) <= tolerance) return Estimate{next, std::abs(next - previous)};
+    previous = next;
+  }
+  return std::nullopt;
+}
+
+/// Docs 3.7: the ball probability by Gauss-Hermite rules of 8, 12, 16 and 24 points in the outer
+/// coordinates, taken as soon as two successive rules agree to `tolerance` (the later one is the
+/// answer, their difference the error estimate); empty when no pair does, or the boundary is too
+/// steep to try (the caller then integrates adaptively).
+std::optional<Estimate> ball_hermite(const ReducedBall& ball, double tolerance) {
+  const int inner = hermite_inner_coordinate(ball);
+  if (inner < 0) return std::nullopt;
+  double previous = ball_hermite_sum<8>(ball, inner);
+  for (const auto sum : {&ball_hermite_sum<12>, &ball_hermite_sum<16>, &ball_hermite_sum<24>}) {
+    const double next = sum(ball, inner);
+    if (std::abs(next - previous) <= tolerance) return Estimate{next, std::abs(next - previous)};
+    previous = next;
+  }
+  return std::nullopt;
+}
+
 /// Docs section 3.2: Ruben (1962), P(Q <= 1) for Q = sum_i lambda_i (z_i + delta_i)^2, as the
 /// mixture sum_k a_k P(chi^2_{n+2k} <= 1/beta), beta = lambda_min, whose weights a_k >= 0
 /// sum to 1. Truncated after K terms the remainder lies in [0, (1 - sum_{k<K} a_k) F_{n+2K}].
@@ -739,6 +883,7 @@ std::string_view to_string(ProbabilityMethod method) {
     case ProbabilityMethod::exact: return "exact";
     case ProbabilityMethod::ruben_series: return "ruben-series";
     case ProbabilityMethod::nested_quadrature: return "nested-quadrature";
+    case ProbabilityMethod::gauss_hermite: return "gauss-hermite";
   }
   return "?";
 }
@@ -801,12 +946,20 @@ ProbabilityEstimate ball_estimate(const Vector3& mean, const Matrix3& cov, const
   } else {
     const double inside = chi_square_upper_tail(ball.dims, (distance - 1.0) * (distance - 1.0) / largest_variance);
     if (inside <= settles_at_zero) return make(0.0, inside, ProbabilityMethod::exact);
+    const double slab = slab_bound(ball, distance);
+    if (slab <= settles_at_zero) return make(0.0, slab, ProbabilityMethod::exact);
   }
 
   // The reduced ball has radius 1: an absolute tolerance on P is one on the series.
   if (const std::optional<Estimate> series =
           ball.dims == 2 ? ruben_series<2>(ball, tolerance) : ruben_series<3>(ball, tolerance))
     return make(series->value, series->error, ProbabilityMethod::ruben_series);
+  if (tolerance > 0.0) {
+    if (const std::optional<Estimate> hermite = ball_hermite(ball, tolerance))
+      return make(hermite->value, hermite->error, ProbabilityMethod::gauss_hermite);
+    if (const std::optional<Estimate> hermite = ball_hermite_outer(ball, tolerance))
+      return make(hermite->value, hermite->error, ProbabilityMethod::gauss_hermite);
+  }
   const Estimate quadrature = ball_quadrature(ball, 0, slack);
   return make(quadrature.value, quadrature.error, ProbabilityMethod::nested_quadrature);
 }
@@ -816,6 +969,13 @@ ProbabilityEstimate ball_estimate(const Vector3& mean, const Matrix3& cov, const
 ProbabilityEstimate ball_probability_estimate(const Vector3& mean, const Matrix3& cov, const Vector3& center,
                                               double eps) {
   return ball_estimate(mean, cov, center, eps, 0.0);
+}
+
+ProbabilityEstimate ball_probability_estimate(const Vector3& mean, const Matrix3& cov, const Vector3& center,
+                                              double eps, double tolerance) {
+  if (!(tolerance >= 0.0 && tolerance < 1.0))
+    throw std::invalid_argument("ball_probability_estimate: tolerance must lie in [0, 1)");
+  return ball_estimate(mean, cov, center, eps, tolerance);
 }
 
 double ball_probability(const Vector3& mean, const Matrix3& cov, const Vector3& center, double eps) {

@@ -3,6 +3,7 @@
 // Gauss-Kronrod quadrature over the ball in spherical coordinates (density with S^-1, no
 // eigen-decomposition), a conditional cubature, and seeded Monte Carlo runs.
 #include <cmath>
+#include <iostream>
 #include <limits>
 #include <vector>
 
@@ -15,11 +16,13 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "copterhealth/core/error.hpp"
 #include "copterhealth/core/random.hpp"
 #include "copterhealth/health/detail/ruben_reciprocals.hpp"
 #include "copterhealth/health/region_probability.hpp"
+#include "copterhealth/io/text_file.hpp"
 
 namespace copterhealth::health {
 namespace {
@@ -547,6 +550,47 @@ TEST(MixtureProbability, IsTheWeightedSumOfTheComponents) {
   }
   EXPECT_NEAR(mixture_probability(Region::box, components, center, 0.3), expected_box, 1e-14);
   EXPECT_EQ(mixture_probability(Region::ball, std::vector<MixtureComponent>{}, center, 0.3), 0.0);
+}
+
+TEST(MixtureProbability, TheAdversarialFamiliesMatchTheirIndependentReference) {
+  // The mixtures of bench/health_families_bench.cpp with ball probabilities computed without
+  // the library (tests/reference/health_degree_families.py: LAPACK's eigendecomposition, SciPy's
+  // QUADPACK). The flights' tolerance must hold on every one, and the full accuracy far below it.
+  const auto file = nlohmann::json::parse(io::read_text_file(COPTERHEALTH_TEST_DATA_DIR "/health/families.json"));
+  int hermite = 0, quadrature = 0;
+  double worst_flight = 0.0, worst_full = 0.0;
+  for (const auto& mixture : file["mixtures"]) {
+    std::vector<MixtureComponent> components;
+    for (const auto& c : mixture["components"]) {
+      MixtureComponent component;
+      component.weight = c["weight"].get<double>();
+      for (int i = 0; i < 3; ++i) {
+        component.mean[i] = c["mean"][i].get<double>();
+        for (int j = 0; j < 3; ++j) component.cov(i, j) = c["cov"][i][j].get<double>();
+      }
+      components.push_back(component);
+    }
+    const double eps = mixture["eps"].get<double>(), reference = mixture["reference"].get<double>();
+    const double slack = mixture["reference_error"].get<double>() + 1e-15;
+    const double flight = mixture_probability(Region::ball, components, Vector3::Zero(), eps, kFlightHealthTolerance);
+    const double full = mixture_probability(Region::ball, components, Vector3::Zero(), eps);
+    EXPECT_NEAR(flight, reference, kFlightHealthTolerance + slack) << mixture["family"];
+    EXPECT_NEAR(full, reference, 1e-11 + slack) << mixture["family"];
+    worst_flight = std::max(worst_flight, std::abs(flight - reference));
+    worst_full = std::max(worst_full, std::abs(full - reference));
+    for (const auto& component : components) {
+      // The equal weights give every component the whole tolerance (mixture_probability's budget).
+      const auto method =
+          ball_probability_estimate(component.mean, component.cov, Vector3::Zero(), eps, kFlightHealthTolerance).method;
+      hermite += method == ProbabilityMethod::gauss_hermite ? 1 : 0;
+      quadrature += method == ProbabilityMethod::nested_quadrature ? 1 : 0;
+    }
+  }
+  EXPECT_EQ(file["mixtures"].size(), 74u);
+  EXPECT_GE(hermite, 20);  // the path under test is taken (anisotropy and boundary members)
+  std::cout << "[          ] " << file["mixtures"].size() << " mixtures: worst error " << worst_flight
+            << " at the flights' tolerance, " << worst_full << " at full accuracy; components by Gauss-Hermite "
+            << hermite << ", by nested quadrature " << quadrature << "\n";
 }
 
 TEST(MixtureProbability, RefusesNegativeOrNonFiniteWeights) {

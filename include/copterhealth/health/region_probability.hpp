@@ -39,6 +39,8 @@ enum class ProbabilityMethod {
                      // rigorous bound within half an ulp of 0 or 1
   ruben_series,      // Ruben's mixture of chi-square CDFs with its truncation bound
   nested_quadrature, // Gauss-Kronrod over the outer coordinates, erfc in the innermost one
+  gauss_hermite,     // Gauss-Hermite rules over the outer coordinates, erfc in the innermost one
+                     // (to a tolerance only: mixture_probability with a tolerance)
 };
 
 std::string_view to_string(ProbabilityMethod method);
@@ -58,6 +60,10 @@ struct ProbabilityEstimate {
 double ball_probability(const Vector3& mean, const Matrix3& cov, const Vector3& center, double eps);
 ProbabilityEstimate ball_probability_estimate(const Vector3& mean, const Matrix3& cov,
                                               const Vector3& center, double eps);
+/// The same to an absolute `tolerance` (in [0, 1); 0 is the overload above): what
+/// mixture_probability computes for one ball component (docs/health-degree.md sections 3.4, 3.6).
+ProbabilityEstimate ball_probability_estimate(const Vector3& mean, const Matrix3& cov,
+                                              const Vector3& center, double eps, double tolerance);
 
 /// P(|p_i - center_i| <= eps for all i) for p ~ N(mean, cov); same contract as the ball.
 double box_probability(const Vector3& mean, const Matrix3& cov, const Vector3& center, double eps);
@@ -102,8 +108,8 @@ double mixture_probability(Region region, std::span<const MixtureComponent> comp
 double mixture_probability(Region region, std::span<const MixtureComponent> components,
                            const Vector3& center, double eps, double tolerance);
 
-/// The tolerance the flight evaluation computes H(k) with [choice]: the nested quadrature's own
-/// relative tolerance (docs/health-degree.md sections 3.3-3.4 and 5).
-inline constexpr double kFlightHealthTolerance = 1e-14;
+/// The absolute tolerance the flight evaluation computes H(k) to [choice]: far below any
+/// difference H can show in a metric (docs/health-degree.md sections 3.4, 3.6 and 5).
+inline constexpr double kFlightHealthTolerance = 1e-9;
 
 }  // namespace copterhealth::health
