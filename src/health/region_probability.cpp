@@ -478,15 +478,15 @@ std::optional<Estimate> ball_hermite_outer(const ReducedBall& ball, double toler
   return std::nullopt;
 }
 
-/// Docs 3.7: the ball probability by Gauss-Hermite rules of 8, 12, 16 and 24 points in the outer
+/// Docs 3.7: the ball probability by Gauss-Hermite rules of 6, 8, 12, 16 and 24 points in the outer
 /// coordinates, taken as soon as two successive rules agree to `tolerance` (the later one is the
 /// answer, their difference the error estimate); empty when no pair does, or the boundary is too
 /// steep to try (the caller then integrates adaptively).
 std::optional<Estimate> ball_hermite(const ReducedBall& ball, double tolerance) {
   const int inner = hermite_inner_coordinate(ball);
   if (inner < 0) return std::nullopt;
-  double previous = ball_hermite_sum<8>(ball, inner);
-  for (const auto sum : {&ball_hermite_sum<12>, &ball_hermite_sum<16>, &ball_hermite_sum<24>}) {
+  double previous = ball_hermite_sum<6>(ball, inner);
+  for (const auto sum : {&ball_hermite_sum<8>, &ball_hermite_sum<12>, &ball_hermite_sum<16>, &ball_hermite_sum<24>}) {
     const double next = sum(ball, inner);
     if (std::abs(next - previous) <= tolerance) return Estimate{next, std::abs(next - previous)};
     previous = next;
