@@ -397,6 +397,13 @@ const HermiteRule<N>& hermite_rule() {
 // coordinates' mass and the rules converge too slowly to be worth their cost.
 constexpr double kMaxHermiteSlope = 2.0;
 
+// Two successive Gauss-Hermite rules are taken to have converged when they agree to this
+// fraction of the tolerance (docs 3.7): a rule that has not converged can agree with the one
+// before it by chance. Agreement to the whole tolerance let errors of up to 9.5 times it through
+// on 5 of 4154 random components the rules answered; so did a first pair of 6 and 8 points
+// (3.3 times, once in 12 000).
+constexpr double kHermiteAgreement = 0.1;
+
 /// The coordinate to integrate exactly (innermost) for the Gauss-Hermite path: the one whose
 /// interval moves least, in its own standard deviations, as the others range over +-6 of theirs
 /// (docs 3.7); -1 when the others' mean already leaves no room or every slope is too steep.
@@ -422,7 +429,9 @@ int hermite_inner_coordinate(const ReducedBall& ball) {
 }
 
 /// The N-point Gauss-Hermite rule in each outer coordinate of the reduced ball, the inner one
-/// exact: sum over the nodes of the weights times P(x_inner^2 <= 1 - sum_outer x_j^2).
+/// exact: sum over the nodes of the weights times P(x_inner^2 <= 1 - sum_outer x_j^2). NaN when
+/// some node leaves the inner coordinate no room: the integrand is cut off between the nodes,
+/// which no polynomial rule follows.
 template <int N>
 double ball_hermite_sum(const ReducedBall& ball, int inner) {
   const HermiteRule<N>& rule = hermite_rule<N>();
@@ -431,8 +440,12 @@ double ball_hermite_sum(const ReducedBall& ball, int inner) {
   for (int j = 0; j < ball.dims; ++j)
     if (j != inner) outer[outer_count++] = j;
   const double b = ball.offset[inner], sigma = ball.sigma[inner];
+  bool emptied = false;  // a node where the outer coordinates leave no room: a kink in between
   auto inner_probability = [&](double room) {  // room: the radius^2 the outer coordinates left
-    if (!(room > 0.0)) return 0.0;
+    if (!(room > 0.0)) {
+      emptied = true;
+      return 0.0;
+    }
     const Range range = quadratic_range(b, sigma, room - b * b);
     return normal_interval(range.lo, range.hi);
   };
@@ -450,7 +463,7 @@ double ball_hermite_sum(const ReducedBall& ball, int inner) {
     }
     sum += rule.weights[k] * row;
   }
-  return sum;
+  return emptied ? std::numeric_limits<double>::quiet_NaN() : sum;
 }
 
 /// Docs 3.7: the ball probability with Gauss-Hermite rules of 8, 12 and 16 points in the first
@@ -465,30 +478,33 @@ std::optional<Estimate> ball_hermite_outer(const ReducedBall& ball, double toler
   auto sum = [&](const auto& rule) {
     double total = 0.0;
     for (std::size_t k = 0; k < rule.nodes.size(); ++k) {
-      const double z = rule.nodes[k];
+      const double z = rule.nodes[k], x = b + sigma * z;
+      if (!(x * x < 1.0)) return std::numeric_limits<double>::quiet_NaN();  // cut off: as ball_hermite_sum
       total += rule.weights[k] * ball_quadrature(ball, 1, slack - sigma * z * (2.0 * b + sigma * z)).value;
     }
     return total;
   };
-  double previous = sum(hermite_rule<8>());
-  for (const double next : {sum(hermite_rule<12>()), sum(hermite_rule<16>())}) {
-    if (std::abs(next - previous) <= tolerance) return Estimate{next, std::abs(next - previous)};
-    previous = next;
-  }
+  // Each rule only when the one before did not settle it.
+  const double q8 = sum(hermite_rule<8>());
+  const double q12 = std::isnan(q8) ? q8 : sum(hermite_rule<12>());
+  if (std::abs(q12 - q8) <= kHermiteAgreement * tolerance) return Estimate{q12, std::abs(q12 - q8)};
+  const double q16 = std::isnan(q12) ? q12 : sum(hermite_rule<16>());
+  if (std::abs(q16 - q12) <= kHermiteAgreement * tolerance) return Estimate{q16, std::abs(q16 - q12)};
   return std::nullopt;
 }
 
-/// Docs 3.7: the ball probability by Gauss-Hermite rules of 6, 8, 12, 16 and 24 points in the outer
+/// Docs 3.7: the ball probability by Gauss-Hermite rules of 8, 12, 16 and 24 points in the outer
 /// coordinates, taken as soon as two successive rules agree to `tolerance` (the later one is the
 /// answer, their difference the error estimate); empty when no pair does, or the boundary is too
 /// steep to try (the caller then integrates adaptively).
 std::optional<Estimate> ball_hermite(const ReducedBall& ball, double tolerance) {
   const int inner = hermite_inner_coordinate(ball);
   if (inner < 0) return std::nullopt;
-  double previous = ball_hermite_sum<6>(ball, inner);
-  for (const auto sum : {&ball_hermite_sum<8>, &ball_hermite_sum<12>, &ball_hermite_sum<16>, &ball_hermite_sum<24>}) {
+  double previous = ball_hermite_sum<8>(ball, inner);
+  for (const auto sum : {&ball_hermite_sum<12>, &ball_hermite_sum<16>, &ball_hermite_sum<24>}) {
+    if (std::isnan(previous)) return std::nullopt;  // a wider rule reaches the cut too
     const double next = sum(ball, inner);
-    if (std::abs(next - previous) <= tolerance) return Estimate{next, std::abs(next - previous)};
+    if (std::abs(next - previous) <= kHermiteAgreement * tolerance) return Estimate{next, std::abs(next - previous)};
     previous = next;
   }
   return std::nullopt;

@@ -593,6 +593,34 @@ TEST(MixtureProbability, TheAdversarialFamiliesMatchTheirIndependentReference) {
             << hermite << ", by nested quadrature " << quadrature << "\n";
 }
 
+TEST(MixtureProbability, TheGaussHermiteRulesKeepTheToleranceOnRandomHardComponents) {
+  // Random components of the shapes that leave the series' range (anisotropic, concentrated,
+  // the mean within +-10% of eps of the boundary): the flights' answer against the full
+  // computation, which the references above check.
+  Random random(2026);
+  int hermite = 0;
+  double worst = 0.0;
+  for (int trial = 0; trial < 400; ++trial) {
+    const Matrix3 axes = rotation(6.0 * random.uniform(), 3.0 * random.uniform(), 6.0 * random.uniform());
+    const double largest = std::pow(10.0, -3.0 + 2.7 * random.uniform());  // std, in units of eps
+    Vector3 variances;
+    for (int i = 0; i < 3; ++i) {
+      const double ratio = std::pow(10.0, -4.0 * random.uniform());
+      variances[i] = largest * ratio * largest * ratio;
+    }
+    const Matrix3 cov = axes * variances.asDiagonal() * axes.transpose();
+    const Vector3 direction = Vector3(random.normal(), random.normal(), random.normal()).normalized();
+    const Vector3 mean = (0.9 + 0.2 * random.uniform()) * direction;
+    const ProbabilityEstimate flight = ball_probability_estimate(mean, cov, Vector3::Zero(), 1.0, kFlightHealthTolerance);
+    const double full = ball_probability(mean, cov, Vector3::Zero(), 1.0);
+    EXPECT_NEAR(flight.probability, full, kFlightHealthTolerance) << "trial " << trial;
+    worst = std::max(worst, std::abs(flight.probability - full));
+    hermite += flight.method == ProbabilityMethod::gauss_hermite ? 1 : 0;
+  }
+  EXPECT_GE(hermite, 100);  // the rules answer most of these
+  std::cout << "[          ] 400 components: " << hermite << " by Gauss-Hermite, worst difference " << worst << "\n";
+}
+
 TEST(MixtureProbability, RefusesNegativeOrNonFiniteWeights) {
   std::vector<MixtureComponent> components = {{-0.1, Vector3::Zero(), 1e-3 * Matrix3::Identity()}};
   EXPECT_THROW(mixture_probability(Region::ball, components, Vector3::Zero(), 0.3), std::invalid_argument);
