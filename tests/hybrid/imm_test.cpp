@@ -27,14 +27,18 @@ LinearJumpMarkovModel::Mode scalar_mode(double F, double H, double Q, double R) 
 
 Eigen::VectorXd scalar(double value) { return Eigen::VectorXd::Constant(1, value); }
 
-TEST(Imm, TwoStepsDerivedByHand) {
-  // Two modes of a random walk x' = x + w observed as y = x + v, R = 1, differing in Q:
-  // Q_0 = 0.5, Q_1 = 2. Pi = [[0.9, 0.1], [0.2, 0.8]], mu(0) = (0.5, 0.5), x0 = 0, P0 = 1.
+/// Two modes of a random walk x' = x + w observed as y = x + v, R = 1, differing in Q:
+/// Q_0 = 0.5, Q_1 = 2. Pi = [[0.9, 0.1], [0.2, 0.8]], mu(0) = (0.5, 0.5), x0 = 0, P0 = 1.
+Imm<LinearJumpMarkovModel> two_random_walks() {
   const LinearJumpMarkovModel model(std::vector{scalar_mode(1, 1, 0.5, 1), scalar_mode(1, 1, 2.0, 1)});
   Eigen::MatrixXd Pi(2, 2);
   Pi << 0.9, 0.1, 0.2, 0.8;
-  Imm<LinearJumpMarkovModel> imm(model, classic_imm_options(), Pi, Eigen::Vector2d(0.5, 0.5), scalar(0.0),
-                                 Eigen::MatrixXd::Identity(1, 1));
+  return Imm<LinearJumpMarkovModel>(model, classic_imm_options(), Pi, Eigen::Vector2d(0.5, 0.5), scalar(0.0),
+                                    Eigen::MatrixXd::Identity(1, 1));
+}
+
+TEST(Imm, TwoStepsDerivedByHand) {
+  Imm<LinearJumpMarkovModel> imm = two_random_walks();
   constexpr double kTolerance = 1e-14;  // O(1) numbers; a few roundings between the two computations
 
   // Step 1, y = 1. Both modes start at (0, 1), so mixing changes nothing. c = Pi^T mu(0) =
@@ -87,11 +91,7 @@ TEST(Imm, TwoStepsDerivedByHand) {
 
 TEST(Imm, PredictThenUpdateIsOneStepAndShowsThePredictions) {
   // The model and numbers of TwoStepsDerivedByHand; its step 2 as predict() and update().
-  const LinearJumpMarkovModel model(std::vector{scalar_mode(1, 1, 0.5, 1), scalar_mode(1, 1, 2.0, 1)});
-  Eigen::MatrixXd Pi(2, 2);
-  Pi << 0.9, 0.1, 0.2, 0.8;
-  Imm<LinearJumpMarkovModel> imm(model, classic_imm_options(), Pi, Eigen::Vector2d(0.5, 0.5), scalar(0.0),
-                                 Eigen::MatrixXd::Identity(1, 1));
+  Imm<LinearJumpMarkovModel> imm = two_random_walks();
   constexpr double kTolerance = 1e-14;
   EXPECT_THROW(imm.update(scalar(1.0)), std::logic_error);  // no prediction yet
   ASSERT_EQ(imm.step({}, scalar(1.0)), FilterStatus::ok);
