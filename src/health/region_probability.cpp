@@ -469,7 +469,7 @@ double ball_hermite_sum(const ReducedBall& ball, int inner) {
 /// Docs 3.7: the ball probability with Gauss-Hermite rules of 8, 12 and 16 points in the first
 /// coordinate (the smallest sigma) only, and ball_quadrature for the other two: for a boundary
 /// that crosses the mass of the second coordinate, where the full rule cannot converge. Taken
-/// as soon as two successive rules agree to `tolerance`; empty otherwise.
+/// as soon as two successive rules agree to kHermiteAgreement x `tolerance`; empty otherwise.
 std::optional<Estimate> ball_hermite_outer(const ReducedBall& ball, double tolerance) {
   if (ball.dims != 3) return std::nullopt;
   double slack = 1.0;
@@ -494,9 +494,10 @@ std::optional<Estimate> ball_hermite_outer(const ReducedBall& ball, double toler
 }
 
 /// Docs 3.7: the ball probability by Gauss-Hermite rules of 8, 12, 16 and 24 points in the outer
-/// coordinates, taken as soon as two successive rules agree to `tolerance` (the later one is the
-/// answer, their difference the error estimate); empty when no pair does, or the boundary is too
-/// steep to try (the caller then integrates adaptively).
+/// coordinates, taken as soon as two successive rules agree to kHermiteAgreement x `tolerance`
+/// (the later one is the answer, their difference the error estimate); empty when no pair does,
+/// a node leaves no room, or the boundary is too steep to try (the caller then integrates
+/// adaptively).
 std::optional<Estimate> ball_hermite(const ReducedBall& ball, double tolerance) {
   const int inner = hermite_inner_coordinate(ball);
   if (inner < 0) return std::nullopt;

@@ -62,11 +62,14 @@ TEST(OutputDirectory, ASecondRunOnOneOutIsRefusedWhileTheFirstRuns) {
   // the first is stopped, nothing of either is left and the directory is free.
   testing::TemporaryDirectory dir;
   const std::string out = dir.file("out");
-  const std::string script = "'" + std::string(COPTERHEALTH_CLI) + "' run --no-figures --set duration=1000 --out '" +
-                             out + "' > /dev/null 2>&1 &\npid=$!\n"
-                             "while [ ! -e '" + out + ".lock' ]; do sleep 0.05; done\n'" +
-                             std::string(COPTERHEALTH_CLI) + "' run --no-figures --set duration=1 --out '" + out +
-                             "' > '" + dir.file("log") + "' 2>&1\necho $?\nkill -TERM $pid\nwait $pid\n";
+  const std::string cli = std::string("'") + COPTERHEALTH_CLI + "'";
+  std::string script = cli + " run --no-figures --set duration=1000 --out '" + out + "' > /dev/null 2>&1 &\n";
+  script += "pid=$!\n";
+  // Wait for the first run to hold the directory: its temporary directory appears once it holds
+  // the lock (at most 20 s).
+  script += "for i in $(seq 400); do ls -d '" + out + "'.tmp-* > /dev/null 2>&1 && break; sleep 0.05; done\n";
+  script += cli + " run --no-figures --set duration=1 --out '" + out + "' > '" + dir.file("log") + "' 2>&1\n";
+  script += "echo $?\nkill -TERM $pid\nwait $pid\n";
   testing::write_file(dir.file("log.sh"), script);
   FILE* pipe = popen(("sh '" + dir.file("log.sh") + "'").c_str(), "r");
   ASSERT_NE(pipe, nullptr);
