@@ -129,13 +129,24 @@ def detected_share(cases):
     return f"{sum(bool(c['detected']) for c in cases)}/{len(cases)}"
 
 
+def detected_cell(group):
+    """A table's "detected" cell: faults detected, or clean negatives that read clean."""
+    if group[0]["positive"]:
+        return detected_share(group)
+    return f"clean {sum(bool(c['clean']) for c in group)}/{len(group)}"
+
+
+def by_kind(cases):
+    """The cases grouped by fault kind (the name after the log key), in order."""
+    rows = OrderedDict()
+    for case in cases:
+        rows.setdefault(case["name"].split("-", 1)[1], []).append(case)
+    return rows
+
+
 def table(scores, own):
     """Markdown: one row per fault kind with a value per log without a fault of their own (in
     the order of LOGS), their totals, then the logs with one (`own`: their scores, or None)."""
-    rows = OrderedDict()
-    for case in scores["cases"]:
-        kind = case["name"].split("-", 1)[1]
-        rows.setdefault(kind, []).append(case)
     lines = ["| case | logs | detected | first alarm correct | dominant status | delay [s] | "
              "pre-onset false alarms | Brier | position error p95 [m] | aligned [m] |",
              "|---|---|---|---|---|---|---|---|---|---|"]
@@ -143,13 +154,11 @@ def table(scores, own):
     def cell(values, fmt):
         return " ".join("-" if v is None else fmt % v for v in values)
 
-    for kind, group in rows.items():
+    for kind, group in by_kind(scores["cases"]).items():
         positive = group[0]["positive"]
-        detected = (detected_share(group) if positive
-                    else f"clean {sum(bool(c['clean']) for c in group)}/{len(group)}")
         first = f"{sum(bool(c['first_alarm_correct']) for c in group)}/{len(group)}" if positive else "-"
         dominant = " ".join(str(c["dominant_mode"]) for c in group) if positive else "-"
-        lines.append(f"| {kind} | {len(group)} | {detected} | {first} | {dominant} | "
+        lines.append(f"| {kind} | {len(group)} | {detected_cell(group)} | {first} | {dominant} | "
                      f"{cell([c['delay_s'] for c in group], '%.2f')} | "
                      f"{cell([c['pre_onset_false_alarm_share'] for c in group], '%.3f')} | "
                      f"{cell([c['brier'] for c in group], '%.3f')} | "
@@ -209,26 +218,15 @@ def own_fault_summary(own):
 
 def comparison(scores, before):
     """Markdown: per fault kind, the suite before -> now (detected, median delay, position error)."""
-    def by_kind(cases):
-        rows = OrderedDict()
-        for case in cases:
-            rows.setdefault(case["name"].split("-", 1)[1], []).append(case)
-        return rows
-
     def median(values, fmt):
         values = [v for v in values if v is not None]
         return fmt % statistics.median(values) if values else "-"
-
-    def detected(group):
-        if group[0]["positive"]:
-            return f"{sum(bool(c['detected']) for c in group)}/{len(group)}"
-        return f"clean {sum(bool(c['clean']) for c in group)}/{len(group)}"
 
     old = by_kind(before["cases"])
     lines = ["| case | detected | median delay [s] | position error p95 [m] |", "|---|---|---|---|"]
     for kind, group in by_kind(scores["cases"]).items():
         prior = old.get(kind, [])
-        cells = [f"{detected(prior) if prior else '-'} → {detected(group)}"]
+        cells = [f"{detected_cell(prior) if prior else '-'} → {detected_cell(group)}"]
         for key, fmt in (("delay_s", "%.2f"), ("position_error_p95_m", "%.1f")):
             cells.append(f"{median([c[key] for c in prior], fmt)} → {median([c[key] for c in group], fmt)}")
         lines.append(f"| {kind} | " + " | ".join(cells) + " |")

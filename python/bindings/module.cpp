@@ -582,9 +582,9 @@ io::LinearImmProblem linear_problem(const py::object& modes, const py::object& t
     const std::string prefix = "modes[" + std::to_string(j++) + "].";
     if (!py::isinstance<py::dict>(mode))
       throw InputError("LinearImm", 0, prefix.substr(0, prefix.size() - 1), "expected a dict with F, H, Q and R");
+    const py::dict entries = mode.cast<py::dict>();
     nlohmann::ordered_json matrices;
     for (const char* key : {"F", "H", "Q", "R"}) {
-      const py::dict entries = mode.cast<py::dict>();
       if (!entries.contains(key)) throw InputError("LinearImm", 0, prefix + key, "missing");
       matrices[key] = json_numbers(entries[key], prefix + key);
     }

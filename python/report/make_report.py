@@ -879,6 +879,7 @@ def reading_of_results(run):
     have = set(run.estimators)
     name = run.display_name
     topics = []
+    why = {e: why_h_is_what_it_is(run, e) for e in run.estimators}  # read once, told twice
 
     # Identification (paper, Figs. 9-10: the modified IMM performs better than the classic one).
     lines = []
@@ -985,7 +986,7 @@ def reading_of_results(run):
             winners[0], _fixed(best, 4),
             "; within %s of it: %s" % (_fixed(TIE_BRIER, 4), ", ".join(winners[1:]))
             if len(winners) > 1 else ""))
-    never_outside = [e for e in run.estimators if e in briers and (why_h_is_what_it_is(run, e) or ("", False))[1]]
+    never_outside = [e for e in run.estimators if e in briers and why.get(e) and why[e][1]]
     if never_outside:
         lines.append("No step of the flight%s of the %s is outside the set: the forecast \"always healthy\" "
                      "(H = 1 throughout) would score a Brier score of 0 too, so there the Brier score says "
@@ -1010,9 +1011,8 @@ def reading_of_results(run):
             text += "; it does not drop (by more than 0.01 below the healthy mean) in %s" % \
                 "; ".join(_interval_name(iv) for iv in flat)
         lines.append(text + ".")
-        why = why_h_is_what_it_is(run, e)
-        if why:
-            lines.append(why[0])
+        if why.get(e):
+            lines.append(why[e][0])
     if lines:
         topics.append(("Does H drop during anomalies?", lines))
 
