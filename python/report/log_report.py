@@ -111,11 +111,14 @@ def draw(directory, dpi):
              ("test_ratio_baro", "px4_hgt_test_ratio", "baro / height", "#1f77b4"),
              ("test_ratio_mag", "px4_mag_test_ratio", "compass", "#9467bd"),
              ("test_ratio_mag_strength", None, "field strength", "#8c564b"),
-             ("test_ratio_gps_accuracy", None, "GPS accuracy", "#e377c2")]
+             ("test_ratio_gps_accuracy", None, "GPS accuracy", "#e377c2"),
+             ("test_ratio_range", None, "range finder", "#2ca02c")]
     for ours, theirs, label, colour in pairs:
         if ours not in flight:
             continue
         y = numbers(np, flight[ours])
+        if ours == "test_ratio_range" and np.all(np.isnan(y)):
+            continue  # no range finder in this log
         ax.semilogy(t[~np.isnan(y)], np.maximum(y[~np.isnan(y)], 1e-4), ".", ms=2.5, color=colour,
                     label=f"ours {label}")
         if theirs is not None:
@@ -143,8 +146,10 @@ def draw(directory, dpi):
             ("test_ratio_gps_accuracy", None, "GPS receiver accuracy eph (ours only; 1 at 3 m, PX4's EKF2_REQ_EPH)"),
             ("test_ratio_baro", "px4_hgt_test_ratio", "barometer (autopilot: its height source)"),
             ("test_ratio_mag", "px4_mag_test_ratio", "compass heading (autopilot: magnetometer)"),
-            ("test_ratio_mag_strength", None, "magnetic field strength |B| (ours only)")]
-    rows = [row for row in rows if row[0] in flight]
+            ("test_ratio_mag_strength", None, "magnetic field strength |B| (ours only)"),
+            ("test_ratio_range", None, "range finder (ours only; a reading above 1 is left out)")]
+    rows = [row for row in rows
+            if row[0] in flight and (row[0] != "test_ratio_range" or not np.all(np.isnan(numbers(np, flight[row[0]]))))]
     fig, axes = plt.subplots(len(rows), 1, figsize=(9, 1.75 * len(rows)), sharex=True)
     for ax, (ours, theirs, label) in zip(axes, rows):
         y = numbers(np, flight[ours])

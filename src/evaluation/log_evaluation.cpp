@@ -167,6 +167,20 @@ LogCalibration calibrate(const RecordedFlight& flight, const LogEvaluationSettin
     calibration.notes.push_back("envelope: tilt limit " + shortest_text(flight.failure_tilt_deg) +
                                 " deg (the log's FD_FAIL_R / FD_FAIL_P)");
   }
+  calibration.gates = settings.gates;
+  calibration.range_aid = settings.range_aid;
+  if (!flight.range_down.empty() && settings.range_aid.use) {
+    // The autopilot's own range-finder settings where the log has them.
+    RecordedFlight::RangeFinderParameters logged;
+    if (settings.range_aid.parameters_from_log) logged = flight.range_finder;
+    for (auto [from, to] : {std::pair{logged.noise, &calibration.model.range_noise},
+                            std::pair{logged.scale_error, &calibration.model.range_scale_error},
+                            std::pair{logged.gate, &calibration.gates.range},
+                            std::pair{logged.max_height, &calibration.range_aid.max_height}})
+      if (std::isfinite(from)) *to = from;
+    calibration.notes.push_back("range finder: a height aid (" +
+                                (logged.source.empty() ? std::string("without the log's parameters") : logged.source) + ")");
+  }
   calibration.notes.push_back(whole_log ? "calibration: whole log (not causal)"
                                         : "calibration: leading (causal), input noises forgetting over " +
                                               shortest_text(settings.input_noise_time) + " s");
@@ -311,6 +325,7 @@ LogStepAssembler::LogStepAssembler(const RecordedFlight& flight, const LogCalibr
       gps_(flight.gps),
       baro_(flight.baro_altitude),
       magnetometer_(flight.magnetometer),
+      range_(flight.range_down),
       attitude_(flight.attitude),
       receiver_(flight.gps_receiver),
       motors_killed_(flight.motors_killed),
@@ -323,6 +338,7 @@ LogStepAssembler::LogStepAssembler(const RecordedFlight& flight, const LogCalibr
   // Readings before the start initialised the filter; they are not steps.
   const double t0 = flight.imu[calibration.first_imu].t;
   note_readings(gps_.advance(t0 - 1e-9), baro_.advance(t0 - 1e-9), magnetometer_.advance(t0 - 1e-9));
+  range_.advance(t0 - 1e-9);
   for (const auto& report : receiver_.passed(receiver_.advance(t0 - 1e-9))) receiver_report_.severity(report);
   for (std::size_t i = 0; i < calibration.first_imu; ++i) input_noise_.add(flight.imu[i]);
 }
@@ -411,14 +427,24 @@ bool LogStepAssembler::next(const ImuModel::State& estimate, LogReadings& out) {
     out.autopilot_roll = a->value[0];
     out.autopilot_pitch = a->value[1];
   }
-  if (magnetometer > 0 && (stuck_ok || !mag_report_.repeated())) {
-    // Tilt compensation with the autopilot's roll and pitch when logged (its attitude comes from
-    // the full-rate IMU), else with our estimate.
-    double roll = estimate[kRoll], pitch = estimate[kPitch];
-    if (settings_.tilt_from_autopilot && !std::isnan(out.autopilot_roll)) {
-      roll = out.autopilot_roll;
-      pitch = out.autopilot_pitch;
+  // Tilt compensation of the compass and the range finder: with the autopilot's roll and pitch
+  // when logged (its attitude comes from the full-rate IMU), else with our estimate.
+  double roll = estimate[kRoll], pitch = estimate[kPitch];
+  if (settings_.tilt_from_autopilot && !std::isnan(out.autopilot_roll)) {
+    roll = out.autopilot_roll;
+    pitch = out.autopilot_pitch;
+  }
+  out.range_distance = multicopter::kNaN;
+  const RangeAid& aid = calibration_.range_aid;
+  if (range_.advance(t) > 0 && aid.use) {
+    const double distance = range_.latest()->value, level = std::cos(roll) * std::cos(pitch);
+    const double vertical = distance * level;
+    if (level >= std::cos(aid.max_tilt_deg * std::numbers::pi / 180.0) && vertical <= aid.max_height) {
+      y[kRangeD] = -vertical;
+      out.range_distance = distance;
     }
+  }
+  if (magnetometer > 0 && (stuck_ok || !mag_report_.repeated())) {
     const Vector3& field = magnetometer_.latest()->value;
     y[kHeading] = multicopter::heading_from_magnetometer(field, roll, pitch, calibration_.declination);
     if (mag_count_ < std::max(settings_.mag_reference_samples, 1)) {
@@ -518,13 +544,15 @@ hybrid::Imm<ImuModel> make_imm(const LogCalibration& calibration, const LogEvalu
 }  // namespace
 
 /// The rows the state is measured by (the others are evidence rows with zero H).
-constexpr int kStateRows = kHeading + 1;
+constexpr int kStateRows = kRangeD + 1;
 
 LogFilter::LogFilter(const LogCalibration& calibration, const LogEvaluationSettings& settings)
-    : settings_(settings), imm_(make_imm(calibration, settings)) {
+    : settings_(settings), calibration_(calibration), imm_(make_imm(calibration, settings)) {
   for (const TestRatioGroup& group : kTestRatioGroups)
-    for (int row = group.first; row <= group.last; ++row) row_gate_[static_cast<std::size_t>(row)] = settings.gates.*group.gate;
+    for (int row = group.first; row <= group.last; ++row)
+      row_gate_[static_cast<std::size_t>(row)] = calibration.gates.*group.gate;
   last_reading_t_.fill(-std::numeric_limits<double>::infinity());
+  y_.setConstant(multicopter::kNaN);
 }
 
 bool LogFilter::evidence_holds(int status, double t) const {
@@ -538,12 +566,25 @@ bool LogFilter::evidence_holds(int status, double t) const {
   return sum / static_cast<double>(window.size()) >= settings_.hold_ratio;
 }
 
+void LogFilter::place_range_reading(double t, double prior_down) {
+  double& y = y_[kRangeD];
+  if (std::isnan(y)) return;
+  const bool rejected_long = !std::isnan(range_rejected_since_) && t - range_rejected_since_ >= calibration_.range_aid.reset_time;
+  if (std::isnan(terrain_down_) || rejected_long) {
+    terrain_down_ = prior_down - y;
+    range_rejected_since_ = multicopter::kNaN;
+  }
+  y += terrain_down_;
+}
+
 const TestRatios& LogFilter::step(const LogReadings& readings, const std::string& flight) {
   ImuModel& model = imm_.model();
+  y_ = readings.y;
   if (readings.gps != nullptr && settings_.gps_noise_from_receiver)
     model.set_gps_accuracy(readings.gps->eph, readings.gps->epv, readings.gps->sacc);
   model.set_input_noise(readings.accel_noise, readings.gyro_noise);
   model.set_speed(imm_.mean().segment<2>(kVn).norm());
+  if (!std::isnan(readings.range_distance)) model.set_range(readings.range_distance);
   model.set_step_length(settings_.noise_scales_with_step ? readings.u.dt : model.settings().nominal_dt);
 
   // Test ratios against the fused estimate's one-step prediction (the EKF's own, healthy mode),
@@ -552,10 +593,11 @@ const TestRatios& LogFilter::step(const LogReadings& readings, const std::string
   ImuModel::State prior = imm_.mean();
   ImuModel::StateCovariance prior_P = imm_.covariance();
   hybrid::ekf_predict(model, kHealthy, readings.u, prior, prior_P);
+  place_range_reading(readings.t, prior[kPd]);
   std::array<double, kMeasurementDim> ratio;
   for (int i = 0; i < kMeasurementDim; ++i) {
     ratio[i] = multicopter::kNaN;
-    const double y = readings.y[i];
+    const double y = y_[i];
     if (std::isnan(y)) continue;
     const double since = readings.t - last_reading_t_[i];
     last_reading_t_[i] = readings.t;
@@ -574,6 +616,13 @@ const TestRatios& LogFilter::step(const LogReadings& readings, const std::string
           nis_window_[static_cast<std::size_t>(status - 1)].emplace_back(readings.t, r * r / S);
     }
   }
+  // A range reading outside its gate is left out (a spike, or terrain that is not flat).
+  if (ratio[kRangeD] > 1.0) {
+    y_[kRangeD] = multicopter::kNaN;
+    if (std::isnan(range_rejected_since_)) range_rejected_since_ = readings.t;
+  } else if (!std::isnan(ratio[kRangeD])) {
+    range_rejected_since_ = multicopter::kNaN;
+  }
   for (auto& window : nis_window_)
     while (!window.empty() && readings.t - window.front().first > settings_.hold_window) window.pop_front();
   if (settings_.estimate_anomaly_variance)
@@ -586,7 +635,7 @@ const TestRatios& LogFilter::step(const LogReadings& readings, const std::string
     ratios_[g] = largest;
   }
 
-  const hybrid::FilterStatus result = imm_.step(readings.u, readings.y);
+  const hybrid::FilterStatus result = imm_.step(readings.u, y_);
   if (result != hybrid::FilterStatus::ok)
     throw NumericalError(flight + ": IMM failed at t = " + std::to_string(readings.t) +
                          " s: " + std::string(hybrid::to_string(result)));
@@ -652,7 +701,8 @@ LogEvaluation evaluate_recorded_flight(const RecordedFlight& flight, const LogEv
     for (int i = 0; i < 3; ++i) step.position_std[i] = std::sqrt(imm.covariance()(kPn + i, kPn + i));
     for (int j = 0; j < kModeCount; ++j) step.mu[j] = statuses.probabilities[j];
     step.mode_id = statuses.recognised;
-    for (int i = 0; i < kMeasurementDim; ++i) step.y[i] = readings.y[i];
+    const ImuModel::Measurement& used = outside ? readings.y : filter.measurement();
+    for (int i = 0; i < kMeasurementDim; ++i) step.y[i] = used[i];
     step.test_ratio = ratios;
 
     reference.advance(readings.t);

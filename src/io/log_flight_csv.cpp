@@ -23,7 +23,7 @@ std::vector<std::string> log_flight_columns() {
   for (int j = 1; j <= multicopter::kHealthStatusCount; ++j) columns.push_back("mu_" + std::to_string(j));
   columns.insert(columns.end(), {"mode_id", "H", "H_threshold", "pM_x", "pM_y", "pM_z", "pM_source", "y_gps_n",
                                  "y_gps_e", "y_gps_d", "y_gps_vn", "y_gps_ve", "y_gps_vd", "y_baro_d", "y_heading",
-                                 "y_mag_strength", "y_gps_accuracy", "y_gps_report", "y_baro_report",
+                                 "y_range_d", "y_mag_strength", "y_gps_accuracy", "y_gps_report", "y_baro_report",
                                  "y_mag_report"});
   for (const auto& group : evaluation::kTestRatioGroups) columns.push_back("test_ratio_" + std::string(group.name));
   columns.insert(columns.end(), {"px4_x", "px4_y", "px4_z", "px4_pos_test_ratio", "px4_vel_test_ratio",
@@ -103,6 +103,8 @@ const std::map<std::string, NumericSetting>& numeric_settings() {
       COPTERHEALTH_MODEL_KEY(baro_std, 0.0, false, "m"),
       COPTERHEALTH_MODEL_KEY(baro_static_pressure_coefficient, 0.0, true, ""),
       COPTERHEALTH_MODEL_KEY(heading_std, 0.0, false, "rad"),
+      COPTERHEALTH_MODEL_KEY(range_noise, 0.0, false, "m"),
+      COPTERHEALTH_MODEL_KEY(range_scale_error, 0.0, true, "m/m"),
       COPTERHEALTH_MODEL_KEY(gps_position_anomaly_variance, 0.0, true, "m^2"),
       COPTERHEALTH_MODEL_KEY(gps_velocity_anomaly_variance, 0.0, true, "(m/s)^2"),
       COPTERHEALTH_MODEL_KEY(baro_anomaly_variance, 0.0, true, "m^2"),
@@ -165,6 +167,13 @@ const std::map<std::string, NumericSetting>& numeric_settings() {
       {"gates.heading", {[](LogEvaluationSettings& s, double v) { s.gates.heading = v; }, 0.0, false}},
       {"gates.mag_strength", {[](LogEvaluationSettings& s, double v) { s.gates.mag_strength = v; }, 0.0, false}},
       {"gates.gps_accuracy", {[](LogEvaluationSettings& s, double v) { s.gates.gps_accuracy = v; }, 0.0, false}},
+      {"gates.range", {[](LogEvaluationSettings& s, double v) { s.gates.range = v; }, 0.0, false}},
+      {"range_aid.max_height",
+       {[](LogEvaluationSettings& s, double v) { s.range_aid.max_height = v; }, 0.0, true, kInfinity, "m"}},
+      {"range_aid.max_tilt_deg",
+       {[](LogEvaluationSettings& s, double v) { s.range_aid.max_tilt_deg = v; }, 0.0, true, 90.0, "deg"}},
+      {"range_aid.reset_time",
+       {[](LogEvaluationSettings& s, double v) { s.range_aid.reset_time = v; }, 0.0, true, kInfinity, "s"}},
       {"estimator.recognition_threshold",
        {[](LogEvaluationSettings& s, double v) { s.imm.recognition_threshold = v; }, 0.0, false, 1.0}},
       {"setpoint_max_age", {[](LogEvaluationSettings& s, double v) { s.setpoint_max_age = v; }, 0.0, true, kInfinity, "s"}},
@@ -192,6 +201,7 @@ std::vector<std::string> log_setting_keys() {
   keys.emplace_back("use_reports");
   keys.emplace_back("estimate_anomaly_variance");
   keys.emplace_back("use_envelope");
+  keys.emplace_back("use_range_aid");
   keys.emplace_back("mag_reference_samples");
   return keys;
 }
@@ -244,7 +254,8 @@ void apply_log_setting(LogEvaluationSettings& settings, const std::string& key, 
                              std::pair{"gps_noise_from_receiver", &settings.gps_noise_from_receiver},
                              std::pair{"use_reports", &settings.use_reports},
                              std::pair{"estimate_anomaly_variance", &settings.estimate_anomaly_variance},
-                             std::pair{"use_envelope", &settings.use_envelope}}) {
+                             std::pair{"use_envelope", &settings.use_envelope},
+                             std::pair{"use_range_aid", &settings.range_aid.use}}) {
     if (key != name) continue;
     if (number != 0.0 && number != 1.0) throw InputError("", 0, "--set " + key, "expected 0 or 1");
     *flag = number == 1.0;
@@ -262,6 +273,9 @@ void apply_log_setting(LogEvaluationSettings& settings, const std::string& key, 
     return;
   }
   if (key == "model.accel_noise" || key == "model.gyro_noise") settings.input_noise_from_log = false;
+  if (key.starts_with("range_aid.") || key == "model.range_noise" || key == "model.range_scale_error" ||
+      key == "gates.range")
+    settings.range_aid.parameters_from_log = false;
   const auto it = numeric_settings().find(key);
   if (it == numeric_settings().end()) {
     std::string known;
@@ -352,7 +366,14 @@ nlohmann::json to_json(const evaluation::LogSummary& summary, const LogEvaluatio
           {"baro", settings.gates.baro},
           {"heading", settings.gates.heading},
           {"mag_strength", settings.gates.mag_strength},
-          {"gps_accuracy", settings.gates.gps_accuracy}}},
+          {"gps_accuracy", settings.gates.gps_accuracy},
+          {"range", settings.gates.range}}},
+        {"range_aid",
+         {{"use", settings.range_aid.use},
+          {"parameters_from_log", settings.range_aid.parameters_from_log},
+          {"max_height", settings.range_aid.max_height},
+          {"max_tilt_deg", settings.range_aid.max_tilt_deg},
+          {"reset_time", settings.range_aid.reset_time}}},
         {"model",
          {{"accel_noise", m.accel_noise},
           {"gyro_noise", m.gyro_noise},
@@ -366,6 +387,8 @@ nlohmann::json to_json(const evaluation::LogSummary& summary, const LogEvaluatio
           {"baro_std", m.baro_std},
           {"baro_static_pressure_coefficient", m.baro_static_pressure_coefficient},
           {"heading_std", m.heading_std},
+          {"range_noise", m.range_noise},
+          {"range_scale_error", m.range_scale_error},
           {"gps_position_anomaly_variance", m.gps_position_anomaly_variance},
           {"gps_velocity_anomaly_variance", m.gps_velocity_anomaly_variance},
           {"baro_anomaly_variance", m.baro_anomaly_variance},

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <deque>
 #include <fstream>
 #include <numbers>
@@ -43,11 +44,13 @@ struct Columns {
   double operator()(std::size_t field, std::size_t sample) const { return values[field][sample]; }
 };
 
-/// The fields of `topic` (instance 0), or nullopt when the topic has no samples or lacks a field.
-std::optional<Columns> columns(const ULog& log, const std::string& topic, const std::vector<std::string>& fields) {
+/// The fields of `topic` (its instance `instance`), or nullopt when the topic has no samples or
+/// lacks a field.
+std::optional<Columns> columns(const ULog& log, const std::string& topic, const std::vector<std::string>& fields,
+                               int instance = 0) {
   Columns out;
   for (const auto& field : fields) {
-    auto series = log.series(topic, 0, field);
+    auto series = log.series(topic, instance, field);
     if (!series || series->timestamps.empty()) return std::nullopt;
     if (out.values.empty()) out.timestamps = series->timestamps;
     if (series->timestamps.size() != out.timestamps.size()) return std::nullopt;
@@ -62,6 +65,14 @@ bool has_field(const ULog& log, const std::string& topic, const std::string& fie
 }
 
 double seconds(std::uint64_t us) { return static_cast<double>(us) * 1e-6; }
+
+/// A parameter as the notes show it: a number to 6 significant digits (a float's 0.1 reads 0.1).
+std::string parameter_text(const ULogValue& parameter) {
+  if (!parameter.number()) return parameter.text();
+  char text[32];
+  std::snprintf(text, sizeof text, "%g", *parameter.number());
+  return text;
+}
 
 /// The receiver's reports of `topic` (every message, with or without a fix) and the EKF2_REQ_*
 /// parameters the autopilot held them to.
@@ -107,7 +118,7 @@ void read_receiver_reports(const ULog& log, const std::string& topic, RecordedFl
     const auto p = log.parameters().find(name);
     if (p == log.parameters().end() || !p->second.number() || !(*p->second.number() > 0)) continue;
     *value = *p->second.number();
-    logged += (logged.empty() ? "" : ", ") + std::string(name) + " " + p->second.text();
+    logged += (logged.empty() ? "" : ", ") + std::string(name) + " " + parameter_text(p->second);
   }
   if (!logged.empty()) required.source = "the log's parameters (" + logged + ")";
   flight.notes.push_back("GPS receiver: " + topic + " (" + std::to_string(flight.gps_receiver.size()) +
@@ -115,6 +126,41 @@ void read_receiver_reports(const ULog& log, const std::string& topic, RecordedFl
 }
 
 constexpr double kInvalidRelative = 2147483647.0;  // PX4's "no sample" timestamp_relative
+
+/// The first downward-facing range finder of distance_sensor (orientation 25, PX4's
+/// ROTATION_DOWNWARD_FACING; every instance looked at), its readings inside the sensor's own
+/// [min_distance, max_distance] and not marked invalid (signal_quality 0, where logged); and
+/// the EKF2_RNG_* parameters the autopilot fused it with.
+void read_range_finder(const ULog& log, RecordedFlight& flight) {
+  constexpr double kDownwardFacing = 25;
+  constexpr int kInstances = 4;
+  for (int instance = 0; instance < kInstances && flight.range_down.empty(); ++instance) {
+    auto range = columns(log, "distance_sensor", {"current_distance", "min_distance", "max_distance", "orientation"},
+                         instance);
+    if (!range) continue;
+    auto quality = columns(log, "distance_sensor", {"signal_quality"}, instance);
+    if (quality && quality->size() != range->size()) quality.reset();
+    for (std::size_t i = 0; i < range->size(); ++i) {
+      const double d = (*range)(0, i);
+      if (range->timestamps[i] == 0 || (*range)(3, i) != kDownwardFacing || !(d >= (*range)(1, i) && d <= (*range)(2, i)))
+        continue;
+      if (quality && (*quality)(0, i) == 0.0) continue;
+      flight.range_down.push_back({seconds(range->timestamps[i]), d});
+    }
+    if (!flight.range_down.empty())
+      flight.notes.push_back("range finder: distance_sensor instance " + std::to_string(instance) + " (downward, " +
+                             std::to_string(flight.range_down.size()) + " readings in its valid interval)");
+  }
+  if (flight.range_down.empty()) return;
+  auto& p = flight.range_finder;
+  for (auto [name, value] : {std::pair{"EKF2_RNG_NOISE", &p.noise}, std::pair{"EKF2_RNG_SFE", &p.scale_error},
+                             std::pair{"EKF2_RNG_GATE", &p.gate}, std::pair{"EKF2_RNG_A_HMAX", &p.max_height}}) {
+    const auto found = log.parameters().find(name);
+    if (found == log.parameters().end() || !found->second.number() || !(*found->second.number() >= 0)) continue;
+    *value = *found->second.number();
+    p.source += (p.source.empty() ? "" : ", ") + std::string(name) + " " + parameter_text(found->second);
+  }
+}
 
 }  // namespace
 
@@ -225,6 +271,8 @@ RecordedFlight read_px4_flight(const ULog& log) {
   }
   if (flight.magnetometer.empty())
     missing.push_back("magnetometer (vehicle_magnetometer, sensor_mag or sensor_combined.magnetometer_ga)");
+
+  read_range_finder(log, flight);
 
   if (!missing.empty()) {
     std::string message = "cannot evaluate this log, missing:";

@@ -155,6 +155,12 @@ void ImuModel::set_speed(double horizontal_speed) {
   for (auto& observation : observations_) observation.R(kBaroD, kBaroD) = s.baro_std * s.baro_std + error * error;
 }
 
+void ImuModel::set_range(double distance) {
+  const auto& s = settings_;
+  const double variance = s.range_noise * s.range_noise + std::pow(s.range_scale_error * distance, 2);
+  for (auto& observation : observations_) observation.R(kRangeD, kRangeD) = variance;
+}
+
 ImuModel::ImuModel(const ImuModelSettings& settings) : settings_(settings) {
   process_noise_ = process_noise_for(settings.nominal_dt);
 
@@ -163,6 +169,7 @@ ImuModel::ImuModel(const ImuModelSettings& settings) : settings_(settings) {
   for (int i = 0; i < 6; ++i) healthy.H(kGpsN + i, kPn + i) = 1.0;
   healthy.H(kBaroD, kPd) = 1.0;
   healthy.H(kHeading, kYaw) = 1.0;
+  healthy.H(kRangeD, kPd) = 1.0;
   const Measurement std_dev = nominal_std();
   healthy.R = std_dev.array().square().matrix().asDiagonal();
   healthy.suspect.setConstant(false);
@@ -186,7 +193,7 @@ auto ImuModel::nominal_std() const -> Measurement {
   const auto& s = settings_;
   Measurement std_dev;
   std_dev << s.gps_horizontal_std, s.gps_horizontal_std, s.gps_vertical_std, s.gps_velocity_std, s.gps_velocity_std,
-      s.gps_velocity_std, s.baro_std, s.heading_std, s.mag_strength_std, s.gps_accuracy_log_std, s.report_std,
+      s.gps_velocity_std, s.baro_std, s.heading_std, s.range_noise, s.mag_strength_std, s.gps_accuracy_log_std, s.report_std,
       s.report_std, s.report_std;
   return std_dev;
 }

@@ -32,6 +32,7 @@ void RecordedFlight::drop_implausible_readings() {
   drop(gps, "GPS", [](const Gps& s) { return within(s.position, 1e7) && (!s.velocity.allFinite() || s.velocity.norm() <= 600.0); }, notes);
   drop(baro_altitude, "barometer", [](const Scalar& s) { return s.value >= -1000.0 && s.value <= 1e5; }, notes);
   drop(magnetometer, "magnetometer", [](const Triple& s) { return within(s.value, 100.0); }, notes);
+  drop(range_down, "range finder", [](const Scalar& s) { return s.value >= 0.0 && s.value <= 1000.0; }, notes);
 }
 
 std::string RecordedFlight::series_without_readings() const {

@@ -29,10 +29,16 @@ struct Faults {
   double gps_offset = 0.0;  // added to the GPS north position in [fault_start, fault_end) [m]
   double baro_offset = 0.0;  // added to the barometric altitude in the same window [m]
   double gps_noise = 0.0;    // std of white noise added to the GPS positions there [m]
+  double height_drift = 0.0;  // [m/s] GPS and barometric heights rising at this rate there
   double satellites = 12;    // the receiver's satellites used there
   bool gps_dropout = false, baro_stuck = false;
   double heading_noise = 0.0;  // [rad] the magnetometer turned about z by white noise there
   double fault_start = 20.0, fault_end = 30.0;
+  /// A downward range finder at 10 Hz (0.05 m noise) over flat ground at p_D = 0, and what
+  /// happens to it: one reading `range_spike` m long at range_spike_t, and the ground raised by
+  /// `terrain_step` m from fault_start on.
+  bool range_finder = false;
+  double range_spike = 0.0, range_spike_t = 15.0, terrain_step = 0.0;
 };
 
 /// 40 s of hover: IMU at 100 Hz, GPS at 5 Hz, barometer and magnetometer at 20 Hz, attitude at
@@ -55,7 +61,9 @@ RecordedFlight hover_flight(const Faults& faults = {}, double duration = 40.0) {
     if (i % 20 == 10 && !(fault && faults.gps_dropout)) {
       const Vector3 position = kHover + gps_error;
       RecordedFlight::Gps fix{t, position, noise(0.05), true, 0.6, 0.9, 0.2};
-      if (fault) fix.position += Vector3(faults.gps_offset, 0.0, 0.0) + noise(faults.gps_noise);
+      if (fault)
+        fix.position += Vector3(faults.gps_offset, 0.0, -faults.height_drift * (t - 100.0 - faults.fault_start)) +
+                        noise(faults.gps_noise);
       flight.gps.push_back(fix);
       RecordedFlight::GpsReceiver report{t};
       report.satellites = fault ? faults.satellites : 12;
@@ -65,13 +73,20 @@ RecordedFlight hover_flight(const Faults& faults = {}, double duration = 40.0) {
       flight.gps_receiver.push_back(report);
     }
     if (i % 5 == 0) {
-      double baro = -kHover[2] + 0.3 * random.normal() + (fault ? faults.baro_offset : 0.0);
+      double baro = -kHover[2] + 0.3 * random.normal() +
+                    (fault ? faults.baro_offset + faults.height_drift * (t - 100.0 - faults.fault_start) : 0.0);
       if (fault && faults.baro_stuck) baro = flight.baro_altitude.back().value;
       flight.baro_altitude.push_back({t, baro});
       const double turn = fault ? faults.heading_noise * random.normal() : 0.0;
       flight.magnetometer.push_back({t, Eigen::AngleAxisd(turn, Vector3::UnitZ()) * kField + noise(0.003)});
     }
     if (i % 2 == 0) flight.attitude.push_back({t, Vector3::Zero()});
+    if (faults.range_finder && i % 10 == 0) {
+      double range = -kHover[2] + 0.05 * random.normal();
+      if (t - 100.0 >= faults.fault_start) range -= faults.terrain_step;
+      if (std::abs(t - 100.0 - faults.range_spike_t) < 0.005) range += faults.range_spike;
+      flight.range_down.push_back({t, range});
+    }
     if (i % 50 == 0) {
       flight.setpoint.push_back({t, kHover});
       flight.autopilot_position.push_back({t, kHover});
@@ -342,6 +357,76 @@ TEST(LogEvaluation, ThroughGpsNoiseThePositionStaysWithinMetresOfTheTruth) {
   EXPECT_LT(p95, 3.0);
 }
 
+/// The mean p_D error over [from, to) s after the start.
+double mean_height_error(const Evaluated& run, double from, double to) {
+  double sum = 0.0;
+  long n = 0;
+  for (const LogStep& step : run.steps)
+    if (step.t - 100.0 >= from && step.t - 100.0 < to) {
+      sum += step.mean[kPd] - kHover[2];
+      ++n;
+    }
+  return n ? sum / n : multicopter::kNaN;
+}
+
+TEST(LogEvaluation, ARangeFinderHoldsTheHeightWhileGpsAndBarometerWanderTogether) {
+  // GPS and barometric heights rising together by 0.15 m/s for 10 s, too slowly for either's
+  // gate: alone they take the height estimate up with them; the range finder over flat ground
+  // holds it. It holds the height where it was at its first reading (the ground's height is
+  // taken from the estimate there), so the test compares the error before and after. The
+  // model is told the synthetic range finder's noise (0.05 m; PX4's default scale error of 5%
+  // would put 0.5 m on it at 10 m, and the range would then take only 2/3 of the weight).
+  Faults faults;
+  faults.height_drift = 0.15;
+  faults.range_finder = true;
+  LogEvaluationSettings aid;
+  aid.model.range_scale_error = 0.0;
+  aid.model.range_noise = 0.05;
+  aid.range_aid.parameters_from_log = false;
+  const Evaluated aided = evaluate(hover_flight(faults), aid);
+  LogEvaluationSettings no_aid;
+  no_aid.range_aid.use = false;
+  const Evaluated unaided = evaluate(hover_flight(faults), no_aid);
+  const auto drift = [](const Evaluated& run) {
+    return mean_height_error(run, 28.0, 30.0) - mean_height_error(run, 10.0, 20.0);
+  };
+  EXPECT_LT(std::abs(drift(aided)), 0.15);
+  EXPECT_LT(drift(unaided), -0.7);  // up: p_D falls
+  long readings = 0;
+  for (const LogStep& step : aided.steps)
+    if (!std::isnan(step.y[kRangeD])) {
+      ++readings;
+      EXPECT_NEAR(step.y[kRangeD], kHover[2], 1.0);  // a down position over the ground
+    }
+  EXPECT_GT(readings, 350);
+  for (const LogStep& step : unaided.steps) EXPECT_TRUE(std::isnan(step.y[kRangeD]));
+}
+
+TEST(LogEvaluation, ARangeSpikeIsRejectedAndRaisedGroundIsTakenAnewAfterTheResetTime) {
+  Faults faults;
+  faults.range_finder = true;
+  faults.range_spike = 6.0;      // one reading at 15 s
+  faults.terrain_step = 4.0;     // the ground 4 m higher from 20 s on: 8 sigma at 10 m
+  const Evaluated run = evaluate(hover_flight(faults));
+  int spike_steps = 0;
+  const double before = mean_height_error(run, 10.0, 14.0);
+  for (const LogStep& step : run.steps) {
+    const double t = step.t - 100.0;
+    constexpr int kRange = kTestRatioCount - 1;  // the range group is the last
+    if (std::abs(t - 15.0) < 0.005) {
+      ++spike_steps;
+      EXPECT_TRUE(std::isnan(step.y[kRangeD]));
+      EXPECT_GT(step.test_ratio[kRange], 1.0);
+    }
+    // Rejected for the reset time (1 s) from the step, then fused over the new ground.
+    if (t >= 20.0 && t < 20.95 && !std::isnan(step.test_ratio[kRange])) EXPECT_TRUE(std::isnan(step.y[kRangeD])) << t;
+    if (t >= 21.5 && !std::isnan(step.test_ratio[kRange])) EXPECT_FALSE(std::isnan(step.y[kRangeD])) << t;
+    // Neither moves the height.
+    if (t >= 14.0) EXPECT_LT(std::abs(step.mean[kPd] - kHover[2] - before), 0.3) << t;
+  }
+  EXPECT_EQ(spike_steps, 1);
+}
+
 TEST(LogEvaluation, ACompassStatusHoldsThroughHeavyNoiseWhileTheWindowedTestSupportsIt) {
   Faults faults;
   faults.heading_noise = 0.8;  // [rad]: most readings far off, some ordinary
@@ -395,7 +480,9 @@ TEST(LogSettings, ImpossibleValuesAreRefusedNamingTheKey) {
       "declination_deg=181", "mag_reference_samples=0", "use_mag_strength=2", "health.region=sphere",
       "health.centre=mission", "estimator.policy=ignore", "health.eps=nan", "health.eps=1e999", "health.eps=",
       "reports.stuck_readings=2.5", "reports.stuck_readings=1", "reports.timeout_min=0", "receiver.drift_window=0",
-      "receiver.noise_reports=0", "envelope.impact=0", "model.baro_static_pressure_coefficient=-0.1"};
+      "receiver.noise_reports=0", "envelope.impact=0", "model.baro_static_pressure_coefficient=-0.1",
+      "model.range_noise=0", "gates.range=0", "range_aid.max_tilt_deg=91", "range_aid.reset_time=-1",
+      "use_range_aid=0.5"};
   for (const std::string& assignment : refused) {
     LogEvaluationSettings settings;
     try {

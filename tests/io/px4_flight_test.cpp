@@ -88,6 +88,32 @@ TEST(Px4Flight, CleanMissionMapsEverySensorTopicAndTheSetpoints) {
   for (const auto& m : flight.magnetometer) EXPECT_NEAR(m.value.norm(), 0.475, 0.06);
 }
 
+TEST(Px4Flight, CleanMissionHasADownwardRangeFinderAndTheAutopilotsSettingsForIt) {
+  REQUIRE_FLIGHTLOG(path, "px4_fmuv3_quad_mission_rtl.ulg");
+  const auto flight = io::read_px4_flight(io::read_ulog(path));
+  // distance_sensor: 361 samples (TOPICS.md), all facing down (orientation 25) and inside
+  // [0.05 m, 25 m]; the first, 6.22 m at 5080.853612 s, and the span 0.44-12.71 m read with
+  // the topic dump.
+  ASSERT_EQ(flight.range_down.size(), 361u);
+  EXPECT_NEAR(flight.range_down.front().t, 5080.853612, 1e-6);
+  EXPECT_NEAR(flight.range_down.front().value, 6.22, 1e-6);
+  const auto [lowest, highest] = std::minmax_element(flight.range_down.begin(), flight.range_down.end(),
+                                                     [](const auto& a, const auto& b) { return a.value < b.value; });
+  EXPECT_NEAR(lowest->value, 0.44, 1e-6);
+  EXPECT_NEAR(highest->value, 12.71, 1e-6);
+  // The log's EKF2_RNG_* (its parameters, read from the file's bytes).
+  EXPECT_NEAR(flight.range_finder.noise, 0.1, 1e-7);
+  EXPECT_NEAR(flight.range_finder.scale_error, 0.05, 1e-7);
+  EXPECT_EQ(flight.range_finder.gate, 5.0);
+  EXPECT_EQ(flight.range_finder.max_height, 35.0);
+  EXPECT_NE(flight.range_finder.source.find("EKF2_RNG_SFE"), std::string::npos) << flight.range_finder.source;
+  // The octocopter logs none.
+  REQUIRE_FLIGHTLOG(octo, "px4_cubeorange_octo_flight_kill.ulg");
+  const auto other = io::read_px4_flight(io::read_ulog(octo));
+  EXPECT_TRUE(other.range_down.empty());
+  EXPECT_TRUE(std::isnan(other.range_finder.noise));
+}
+
 TEST(Px4Flight, OctocopterUsesTheVehicleTopicsOfPx4_1_14) {
   REQUIRE_FLIGHTLOG(path, "px4_cubeorange_octo_flight_kill.ulg");
   const auto flight = io::read_px4_flight(io::read_ulog(path));

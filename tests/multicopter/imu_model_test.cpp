@@ -163,6 +163,8 @@ TEST(ImuModel, ModesDistrustTheirSensorsRows) {
   EXPECT_EQ(y[kGpsVd], 6);
   EXPECT_EQ(y[kBaroD], 3);
   EXPECT_EQ(y[kHeading], 9);
+  EXPECT_EQ(y[kRangeD], 3);
+  for (int mode = 0; mode < ImuModel::kModeCount; ++mode) EXPECT_FALSE(model.observation(mode).suspect[kRangeD]);
   // The field-strength and receiver-accuracy rows are evidence only: zero H rows, so no
   // update can move the state through them.
   EXPECT_TRUE(model.observation(kHealthy).H.row(kMagStrength).isZero());
@@ -257,6 +259,15 @@ TEST(ImuModel, BarometerNoiseGrowsWithTheDynamicPressure) {
   }
   model.set_speed(0.0);
   EXPECT_DOUBLE_EQ(model.observation(0).R(kBaroD, kBaroD), s.baro_std * s.baro_std);
+}
+
+TEST(ImuModel, RangeNoiseGrowsWithTheDistance) {
+  // PX4's model: std = EKF2_RNG_NOISE + EKF2_RNG_SFE * d in quadrature; at 10 m 0.1 and 0.5 m.
+  ImuModel model;
+  model.set_range(10.0);
+  for (int mode = 0; mode < ImuModel::kModeCount; ++mode)
+    EXPECT_NEAR(model.observation(mode).R(kRangeD, kRangeD), 0.01 + 0.25, 1e-15) << mode;
+  EXPECT_DOUBLE_EQ(model.nominal_std()[kRangeD], 0.1);
 }
 
 TEST(ImuModel, ProcessNoiseFollowsTheStepLengthItIsSetFor) {

@@ -35,12 +35,14 @@ namespace copterhealth::evaluation {
 using multicopter::RecordedFlight;
 
 /// The gates of the test ratios, PX4's defaults (EKF2_GPS_P_GATE, EKF2_GPS_V_GATE,
-/// EKF2_BARO_GATE, EKF2_HDG_GATE): ratio = r^2 / (gate^2 S); above 1 the autopilot would reject.
+/// EKF2_BARO_GATE, EKF2_HDG_GATE, EKF2_RNG_GATE): ratio = r^2 / (gate^2 S); above 1 the
+/// autopilot would reject. The range row's reading is rejected there (RangeAid).
 struct TestRatioGates {
   double gps_position = 5.0;
   double gps_velocity = 5.0;
   double baro = 5.0;
   double heading = 2.6;
+  double range = 5.0;  // a log's EKF2_RNG_GATE when logged
   /// Ours, not PX4's (it has no such ratios): the field-strength row crosses 1 at a change of
   /// |B| by 3 mag_strength_std; the accuracy row at eph = 0.7 m * exp(4 * 0.36) = 3.0 m, PX4's
   /// EKF2_REQ_EPH default (the autopilot's pre-flight horizontal accuracy check).
@@ -56,7 +58,7 @@ struct TestRatioGroup {
   double TestRatioGates::*gate;
 };
 
-inline constexpr std::array<TestRatioGroup, 7> kTestRatioGroups = {{
+inline constexpr std::array<TestRatioGroup, 8> kTestRatioGroups = {{
     {"gps_pos", multicopter::imu::kGpsN, multicopter::imu::kGpsE, &TestRatioGates::gps_position},
     {"gps_vel", multicopter::imu::kGpsVn, multicopter::imu::kGpsVd, &TestRatioGates::gps_velocity},
     {"gps_hgt", multicopter::imu::kGpsD, multicopter::imu::kGpsD, &TestRatioGates::gps_position},
@@ -64,9 +66,30 @@ inline constexpr std::array<TestRatioGroup, 7> kTestRatioGroups = {{
     {"mag", multicopter::imu::kHeading, multicopter::imu::kHeading, &TestRatioGates::heading},
     {"mag_strength", multicopter::imu::kMagStrength, multicopter::imu::kMagStrength, &TestRatioGates::mag_strength},
     {"gps_accuracy", multicopter::imu::kGpsAccuracy, multicopter::imu::kGpsAccuracy, &TestRatioGates::gps_accuracy},
+    {"range", multicopter::imu::kRangeD, multicopter::imu::kRangeD, &TestRatioGates::range},
 }};
 inline constexpr int kTestRatioCount = static_cast<int>(kTestRatioGroups.size());
 using TestRatios = std::array<double, kTestRatioCount>;
+
+/// A downward range finder as a height aid (docs/real-flights.md, "Range finder"): its distance
+/// d, levelled with the tilt (the autopilot's when logged and tilt_from_autopilot, else ours),
+/// is a down position over terrain taken as flat, p_D = terrain_D - d cos(roll) cos(pitch).
+/// terrain_D is set from the prior estimate at the first reading used, and set again when the
+/// readings have been rejected by the range gate (TestRatioGates::range) for reset_time: the
+/// terrain changed under the vehicle. PX4's range-aid height limit is the default (a log's own
+/// EKF2_RNG_A_HMAX when logged). Its speed limit (EKF2_RNG_A_VMAX) is not applied: without GPS
+/// our speed is dead-reckoned and grows, and the limit would drop the height aid exactly when
+/// it is needed; the gate stands guard over uneven terrain instead.
+struct RangeAid {
+  bool use = true;
+  /// The log's EKF2_RNG_NOISE, _SFE, _GATE and _A_HMAX replace the defaults of
+  /// model.range_noise, model.range_scale_error, gates.range and max_height (a --set of any of
+  /// them turns this off).
+  bool parameters_from_log = true;
+  double max_height = 35.0;   // [m] levelled distance above which a reading is not used (EKF2_RNG_A_HMAX)
+  double max_tilt_deg = 45.0; // [deg] ours: beyond it the beam leaves the terrain under the vehicle
+  double reset_time = 1.0;    // [s] ours: rejected this long, the terrain's height is taken anew
+};
 
 /// Where the numbers the evaluation takes from the log itself come from.
 enum class CalibrationSource {
@@ -203,6 +226,7 @@ struct LogEvaluationSettings {
   health::HealthSet health_set{health::Region::ball, 2.0, health::CentreSource::setpoint};
   double window = 5.0;                     // [s] interval health window
   TestRatioGates gates;
+  RangeAid range_aid;
   double setpoint_max_age = 1.0;           // [s] an older setpoint no longer counts
   double max_step = 0.5;                   // [s] a longer IMU gap is integrated as this long
   std::optional<double> declination_override_deg;
@@ -242,6 +266,8 @@ struct LogEvaluationSettings {
 struct LogCalibration {
   multicopter::ImuModelSettings model;  // the settings' model with the log's step and input noises
   EnvelopeLimits envelope;              // the settings' limits with the log's tilt limit
+  TestRatioGates gates;                 // the settings' gates with the log's range gate
+  RangeAid range_aid;                   // the settings' range aid with the log's limits
   double declination = 0.0;             // [rad], the log's or the settings' override
   /// The first IMU sample evaluated: at or after the first GPS fix, and (leading calibration)
   /// at least calibration_intervals samples into the log.
@@ -298,6 +324,10 @@ struct LogReadings {
   /// The autopilot's roll and pitch at the step (NaN: no sample at most 0.5 s old).
   double autopilot_roll = multicopter::kNaN, autopilot_pitch = multicopter::kNaN;
   bool motors_killed = false;  // the autopilot's latest word
+  /// The range finder's distance [m] behind y[kRangeD] (NaN: no reading used this step); that
+  /// row holds -d cos(roll) cos(pitch), the down position over the terrain, until the filter
+  /// adds the terrain's height.
+  double range_distance = multicopter::kNaN;
 };
 
 /// A time-sorted series walked forward: `advance(t)` moves past every sample at or before t
@@ -394,6 +424,7 @@ class LogStepAssembler {
   SeriesCursor<RecordedFlight::Gps> gps_;
   SeriesCursor<RecordedFlight::Scalar> baro_;
   SeriesCursor<RecordedFlight::Triple> magnetometer_;
+  SeriesCursor<RecordedFlight::Scalar> range_;
   SeriesCursor<RecordedFlight::Triple> attitude_;
   SeriesCursor<RecordedFlight::GpsReceiver> receiver_;
   SeriesCursor<RecordedFlight::Scalar> motors_killed_;
@@ -448,9 +479,16 @@ class LogFilter {
   /// The position mixture (one component per mode) and the status estimate after the step.
   const health::PositionMixture& position_mixture() const { return mixture_; }
   const multicopter::StatusEstimate& statuses() const { return statuses_; }
+  /// The readings the last step used: the assembler's, with the range row over the terrain's
+  /// height, or NaN when the range gate rejected it.
+  const multicopter::ImuModel::Measurement& measurement() const { return y_; }
 
  private:
   const LogEvaluationSettings& settings_;
+  const LogCalibration& calibration_;
+  /// The range row of y_ from the assembler's -d cos(roll) cos(pitch) and the prior down
+  /// position: over terrain_D, taken anew at the first reading and after reset_time of rejections.
+  void place_range_reading(double t, double prior_down);
   /// Whether `status`'s sensor still shows its anomaly at t (the hold of a recognised status).
   bool evidence_holds(int status, double t) const;
 
@@ -464,6 +502,9 @@ class LogFilter {
   /// the last hold_window.
   std::array<std::deque<std::pair<double, double>>, multicopter::kHealthStatusCount> nis_window_;
   int held_ = 0;  // the status reported at the previous step
+  multicopter::ImuModel::Measurement y_;
+  double terrain_down_ = multicopter::kNaN;      // terrain_D [m]; NaN: not yet taken
+  double range_rejected_since_ = multicopter::kNaN;  // the first of the current rejections
   TestRatios ratios_{};
   health::PositionMixture mixture_;
   multicopter::StatusEstimate statuses_;

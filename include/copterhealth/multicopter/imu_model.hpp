@@ -12,11 +12,16 @@
 //             v' = v + (R(phi, theta, psi) (f_b - b) + g e_D) dt
 //             b' = b (random walk)
 //             [phi theta psi]' = [phi theta psi] + E(phi, theta) w_b dt   (Euler-rate matrix)
-//   y = [gps_N gps_E gps_D  gps_vN gps_vE gps_vD  baro_D  heading  mag_strength  gps_accuracy]:
-//       y = H x + v, H selecting p, v, p_D and psi. The barometer row is the barometric altitude
-//       turned into a down position (offset fixed at the start); the heading row is the
+//   y = [gps_N gps_E gps_D  gps_vN gps_vE gps_vD  baro_D  heading  range_D  mag_strength
+//        gps_accuracy]:
+//       y = H x + v, H selecting p, v, p_D, psi and p_D. The barometer row is the barometric
+//       altitude turned into a down position (offset fixed at the start); the heading row is the
 //       magnetometer's heading, tilt-compensated with the attitude (heading_from_magnetometer
-//       below), and is angular. The last two rows do not depend on the state (their H rows are
+//       below), and is angular; the range row is a downward range finder's distance, levelled
+//       with the attitude and turned into a down position over terrain taken as flat (the
+//       evaluation sets the terrain's height; std sqrt(noise^2 + (scale_error d)^2) at distance
+//       d, set_range). No mode suspects the range row: it is an aid, not a status. The last two
+//       rows do not depend on the state (their H rows are
 //       zero, so they never move it): they are evidence about the sensors' status only.
 //       mag_strength = |B| / B_ref - 1, the relative change of the field's magnitude from a
 //       reference (the evaluation's: the first reading); gps_accuracy = ln(eph / eph_nominal),
@@ -52,11 +57,11 @@ namespace copterhealth::multicopter {
 
 namespace imu {
 inline constexpr int kStateDim = 12;
-inline constexpr int kMeasurementDim = 13;
+inline constexpr int kMeasurementDim = 14;
 inline constexpr int kModeCount = kHealthStatusCount;  // one mode per status, in table order
 enum StateIndex : int { kPn = 0, kPe, kPd, kVn, kVe, kVd, kRoll, kPitch, kYaw, kBx, kBy, kBz };
 enum MeasurementIndex : int {
-  kGpsN = 0, kGpsE, kGpsD, kGpsVn, kGpsVe, kGpsVd, kBaroD, kHeading, kMagStrength, kGpsAccuracy,
+  kGpsN = 0, kGpsE, kGpsD, kGpsVn, kGpsVe, kGpsVd, kBaroD, kHeading, kRangeD, kMagStrength, kGpsAccuracy,
   kGpsReport, kBaroReport, kMagReport
 };
 /// The modes of the paper's statuses, by name (mode = status - 1).
@@ -95,6 +100,10 @@ struct ImuModelSettings {
   /// -0.5 to 0.5); the logged barometer is uncompensated, and k is the range's bound (ours).
   double baro_static_pressure_coefficient = 0.5;
   double heading_std = 0.2;           // [rad]
+  /// A downward range finder's std at distance d: sqrt(range_noise^2 + (range_scale_error d)^2),
+  /// PX4's defaults (EKF2_RNG_NOISE, EKF2_RNG_SFE; the evaluation takes a log's own values).
+  double range_noise = 0.1;           // [m]
+  double range_scale_error = 0.05;    // [m/m]
   // Anomaly variances V added to the suspect rows (policies inflate and discard).
   double gps_position_anomaly_variance = 9.0;   // [m^2]
   /// [(m/s)^2] small: a receiver's Doppler velocity does not share the errors of its position
@@ -171,6 +180,9 @@ class ImuModel {
   /// R of the barometer row in every mode for a horizontal speed [m/s]: baro_std^2 + (k v^2 /
   /// (2 g))^2, k = baro_static_pressure_coefficient (the ground speed stands for the airspeed).
   void set_speed(double horizontal_speed);
+  /// R of the range row in every mode for a range finder distance d [m]: range_noise^2 +
+  /// (range_scale_error d)^2.
+  void set_range(double distance);
   /// V of `row` in every mode that suspects it (the anomaly variance the inflate and discard
   /// policies add), until set again; and the settings' value of it (0 for a row no mode suspects).
   void set_anomaly_variance(int row, double variance);

@@ -61,6 +61,15 @@ struct RecordedFlight {
     double vdrift = 0.2;    // EKF2_REQ_VDRIFT [m/s]
     std::string source = "PX4 defaults";
   };
+  /// The autopilot's range-finder settings (PX4's EKF2_RNG_*), NaN where the log has none;
+  /// `source` names the parameters read.
+  struct RangeFinderParameters {
+    double noise = kNaN;        // EKF2_RNG_NOISE [m]
+    double scale_error = kNaN;  // EKF2_RNG_SFE [m/m]
+    double gate = kNaN;         // EKF2_RNG_GATE [standard deviations]
+    double max_height = kNaN;   // EKF2_RNG_A_HMAX [m]
+    std::string source;
+  };
   struct Scalar { double t; double value; };
   struct Triple { double t; Vector3 value; };  // NaN components allowed where stated
   struct AutopilotStatus {                     // the autopilot's own innovation checks
@@ -76,6 +85,10 @@ struct RecordedFlight {
   GpsRequirements gps_requirements;
   std::vector<Scalar> baro_altitude;     // required: barometric altitude, up [m], any offset
   std::vector<Triple> magnetometer;      // required: body-frame field [gauss]
+  /// A downward range finder's distance [m] along its axis, the readings inside the sensor's
+  /// own valid interval only; empty when the log has none.
+  std::vector<Scalar> range_down;
+  RangeFinderParameters range_finder;
   std::vector<Triple> attitude;          // roll, pitch, yaw [rad] of the autopilot (initialisation)
   std::vector<Triple> setpoint;          // position setpoints in the same NED frame; NaN per axis
   std::vector<Triple> autopilot_position;  // the autopilot's position estimate, same frame
@@ -96,6 +109,7 @@ struct RecordedFlight {
     multicopter::sort_by_time(gps_receiver);
     multicopter::sort_by_time(baro_altitude);
     multicopter::sort_by_time(magnetometer);
+    multicopter::sort_by_time(range_down);
     multicopter::sort_by_time(attitude);
     multicopter::sort_by_time(setpoint);
     multicopter::sort_by_time(autopilot_position);
@@ -107,7 +121,7 @@ struct RecordedFlight {
   /// count and first time added to the notes: IMU samples not finite or beyond 1600 m/s^2 or
   /// 175 rad/s (five times the widest MEMS ranges, 32 g and 2000 deg/s), GPS fixes beyond 1e7 m
   /// from the origin or 600 m/s, barometric altitudes outside [-1 km, 100 km], fields beyond 100
-  /// gauss. The log readers call it after sort_by_time().
+  /// gauss, ranges not finite or outside [0, 1 km]. The log readers call it after sort_by_time().
   void drop_implausible_readings();
   /// The required series that hold no reading ("IMU, GPS"), empty when every one has some.
   std::string series_without_readings() const;
