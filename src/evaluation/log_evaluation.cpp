@@ -413,7 +413,10 @@ bool LogStepAssembler::next(const ImuModel::State& estimate, LogReadings& out) {
   if (fixes > 0 && (stuck_ok || !gps_report_.repeated())) {
     const auto* fix = out.gps = gps_.latest();
     // Positions that drift from their own velocities measure nothing either.
-    if (stuck_ok || std::isnan(drift_)) y.segment<3>(kGpsN) = fix->position;
+    // The position the fix measured gps_delay before it was logged, carried to the step's time
+    // with our velocity (a faulty fix's own velocity may be as faulty as its position).
+    if (stuck_ok || std::isnan(drift_))
+      y.segment<3>(kGpsN) = fix->position + estimate.segment<3>(kVn) * (t - fix->t + settings_.gps_delay);
     if (fix->velocity_valid) y.segment<3>(kGpsVn) = fix->velocity;
     if (settings_.use_gps_accuracy && std::isfinite(fix->eph) && fix->eph > 0.0)
       y[kGpsAccuracy] = std::log(fix->eph / calibration_.model.gps_eph_nominal);
@@ -524,6 +527,10 @@ Vector3 LogReference::centre(std::string& sources) const {
 
 Vector3 LogReference::autopilot_position() const {
   return autopilot_.latest() != nullptr ? autopilot_.latest()->value : Vector3::Constant(multicopter::kNaN);
+}
+
+double LogReference::autopilot_position_time() const {
+  return autopilot_.latest() != nullptr ? autopilot_.latest()->t : multicopter::kNaN;
 }
 
 RecordedFlight::AutopilotStatus LogReference::autopilot_status() const {
@@ -708,6 +715,7 @@ LogEvaluation evaluate_recorded_flight(const RecordedFlight& flight, const LogEv
     reference.advance(readings.t);
     step.reference = reference.centre(step.reference_source);
     step.autopilot_position = reference.autopilot_position();
+    step.autopilot_position_t = reference.autopilot_position_time();
     step.autopilot = reference.autopilot_status();
 
     EvaluatedStep evaluated;

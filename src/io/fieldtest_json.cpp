@@ -129,7 +129,10 @@ DetectorTrace read_detector_trace(const std::string& path) {
 ReferenceTrack read_reference_track(const std::string& path) {
   std::ifstream in = open_input(path);
   CsvReader reader(in, path, {"pM_source"});
-  const int t = reader.require("t"), x = reader.require("px4_x"), y = reader.require("px4_y"), z = reader.require("px4_z");
+  const int x = reader.require("px4_x"), y = reader.require("px4_y"), z = reader.require("px4_z");
+  // The samples at their own log times where the file has them (px4_position_t: each row
+  // holds the latest sample, which a row's time t would date up to a logging interval late).
+  const int t = reader.find("px4_position_t").value_or(reader.require("t"));
   ReferenceTrack track;
   while (reader.next()) {
     const Vector3 p(reader.number(x), reader.number(y), reader.number(z));

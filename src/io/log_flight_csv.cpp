@@ -27,7 +27,8 @@ std::vector<std::string> log_flight_columns() {
                                  "y_mag_report"});
   for (const auto& group : evaluation::kTestRatioGroups) columns.push_back("test_ratio_" + std::string(group.name));
   columns.insert(columns.end(), {"px4_x", "px4_y", "px4_z", "px4_pos_test_ratio", "px4_vel_test_ratio",
-                                 "px4_hgt_test_ratio", "px4_mag_test_ratio", "px4_gps_check_fail_flags"});
+                                 "px4_hgt_test_ratio", "px4_mag_test_ratio", "px4_gps_check_fail_flags",
+                                 "px4_position_t"});
   return columns;
 }
 
@@ -52,6 +53,7 @@ void write_log_flight_row(std::ostream& out, const LogStep& step) {
   const auto& a = step.autopilot;
   for (double v : {a.pos_test_ratio, a.vel_test_ratio, a.hgt_test_ratio, a.mag_test_ratio, a.gps_check_fail_flags})
     (line << ',').value_or_empty(v);
+  (line << ',').value_or_empty(step.autopilot_position_t);
   line << '\n';
 }
 
@@ -168,6 +170,7 @@ const std::map<std::string, NumericSetting>& numeric_settings() {
       {"gates.mag_strength", {[](LogEvaluationSettings& s, double v) { s.gates.mag_strength = v; }, 0.0, false}},
       {"gates.gps_accuracy", {[](LogEvaluationSettings& s, double v) { s.gates.gps_accuracy = v; }, 0.0, false}},
       {"gates.range", {[](LogEvaluationSettings& s, double v) { s.gates.range = v; }, 0.0, false}},
+      {"gps_delay", {[](LogEvaluationSettings& s, double v) { s.gps_delay = v; }, 0.0, true, 1.0, "s"}},
       {"range_aid.max_height",
        {[](LogEvaluationSettings& s, double v) { s.range_aid.max_height = v; }, 0.0, true, kInfinity, "m"}},
       {"range_aid.max_tilt_deg",
@@ -368,6 +371,7 @@ nlohmann::json to_json(const evaluation::LogSummary& summary, const LogEvaluatio
           {"mag_strength", settings.gates.mag_strength},
           {"gps_accuracy", settings.gates.gps_accuracy},
           {"range", settings.gates.range}}},
+        {"gps_delay", settings.gps_delay},
         {"range_aid",
          {{"use", settings.range_aid.use},
           {"parameters_from_log", settings.range_aid.parameters_from_log},

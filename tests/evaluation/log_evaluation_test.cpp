@@ -39,6 +39,10 @@ struct Faults {
   /// `terrain_step` m from fault_start on.
   bool range_finder = false;
   double range_spike = 0.0, range_spike_t = 15.0, terrain_step = 0.0;
+  /// A steady horizontal velocity instead of the hover [m/s], and the receiver's latency: a fix
+  /// logged at t is the position at t - gps_latency [s].
+  Vector3 velocity = Vector3::Zero();
+  double gps_latency = 0.0;
 };
 
 /// 40 s of hover: IMU at 100 Hz, GPS at 5 Hz, barometer and magnetometer at 20 Hz, attitude at
@@ -59,8 +63,8 @@ RecordedFlight hover_flight(const Faults& faults = {}, double duration = 40.0) {
     const bool fault = in_fault(t - 100.0);
     if (i % 20 == 10) gps_error = 0.98 * gps_error + std::sqrt(1.0 - 0.98 * 0.98) * noise(0.3);
     if (i % 20 == 10 && !(fault && faults.gps_dropout)) {
-      const Vector3 position = kHover + gps_error;
-      RecordedFlight::Gps fix{t, position, noise(0.05), true, 0.6, 0.9, 0.2};
+      const Vector3 position = kHover + faults.velocity * (t - 100.0 - faults.gps_latency) + gps_error;
+      RecordedFlight::Gps fix{t, position, faults.velocity + noise(0.05), true, 0.6, 0.9, 0.2};
       if (fault)
         fix.position += Vector3(faults.gps_offset, 0.0, -faults.height_drift * (t - 100.0 - faults.fault_start)) +
                         noise(faults.gps_noise);
@@ -88,8 +92,8 @@ RecordedFlight hover_flight(const Faults& faults = {}, double duration = 40.0) {
       flight.range_down.push_back({t, range});
     }
     if (i % 50 == 0) {
-      flight.setpoint.push_back({t, kHover});
-      flight.autopilot_position.push_back({t, kHover});
+      flight.setpoint.push_back({t, kHover + faults.velocity * (t - 100.0)});
+      flight.autopilot_position.push_back({t, kHover + faults.velocity * (t - 100.0)});
     }
   }
   return flight;
@@ -419,12 +423,47 @@ TEST(LogEvaluation, ARangeSpikeIsRejectedAndRaisedGroundIsTakenAnewAfterTheReset
       EXPECT_GT(step.test_ratio[kRange], 1.0);
     }
     // Rejected for the reset time (1 s) from the step, then fused over the new ground.
-    if (t >= 20.0 && t < 20.95 && !std::isnan(step.test_ratio[kRange])) EXPECT_TRUE(std::isnan(step.y[kRangeD])) << t;
-    if (t >= 21.5 && !std::isnan(step.test_ratio[kRange])) EXPECT_FALSE(std::isnan(step.y[kRangeD])) << t;
+    const bool reading = !std::isnan(step.test_ratio[kRange]);
+    if (reading && t >= 20.0 && t < 20.95) {
+      EXPECT_TRUE(std::isnan(step.y[kRangeD])) << t;
+    }
+    if (reading && t >= 21.5) {
+      EXPECT_FALSE(std::isnan(step.y[kRangeD])) << t;
+    }
     // Neither moves the height.
-    if (t >= 14.0) EXPECT_LT(std::abs(step.mean[kPd] - kHover[2] - before), 0.3) << t;
+    if (t >= 14.0) {
+      EXPECT_LT(std::abs(step.mean[kPd] - kHover[2] - before), 0.3) << t;
+    }
   }
   EXPECT_EQ(spike_steps, 1);
+}
+
+TEST(LogEvaluation, TheGpsLatencyIsMadeUpWithTheVelocity) {
+  // 5 m/s north, fixes 0.2 s old when logged: without compensation the estimate trails the
+  // truth by about 1 m; with gps_delay = 0.2 s it does not.
+  Faults faults;
+  faults.velocity = Vector3(5.0, 0.0, 0.0);
+  faults.gps_latency = 0.2;
+  const auto mean_trail = [&](double gps_delay) {
+    LogEvaluationSettings settings;
+    settings.gps_delay = gps_delay;
+    const Evaluated run = evaluate(hover_flight(faults), settings);
+    double sum = 0.0;
+    long n = 0;
+    for (const LogStep& step : run.steps)
+      if (step.t - 100.0 >= 10.0) {
+        sum += step.mean[kPn] - (kHover[0] + 5.0 * (step.t - 100.0));
+        ++n;
+      }
+    return sum / static_cast<double>(n);
+  };
+  // The receiver's own wander (0.3 m, correlated over 10 s) is in both.
+  const RecordedFlight flight = hover_flight(faults);
+  double wander = 0.0;
+  for (const auto& fix : flight.gps) wander += fix.position[0] - (kHover[0] + 5.0 * (fix.t - 100.0 - 0.2));
+  wander /= static_cast<double>(flight.gps.size());
+  EXPECT_NEAR(mean_trail(0.0), wander - 1.0, 0.1);
+  EXPECT_NEAR(mean_trail(0.2), wander, 0.1);
 }
 
 TEST(LogEvaluation, ACompassStatusHoldsThroughHeavyNoiseWhileTheWindowedTestSupportsIt) {

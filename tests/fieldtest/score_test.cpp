@@ -8,6 +8,8 @@
 #include "copterhealth/core/random.hpp"
 #include "copterhealth/fieldtest/fault.hpp"
 #include "copterhealth/fieldtest/score.hpp"
+#include "copterhealth/io/fieldtest_json.hpp"
+#include "support/cli.hpp"
 
 namespace copterhealth::fieldtest {
 namespace {
@@ -157,6 +159,24 @@ TEST(Score, PositionErrorAgainstTheReferenceAfterOnset) {
   EXPECT_DOUBLE_EQ(*t.position_error_p95_aligned_m, 5.0);
   DetectorTrace blind = trace_of({1, 1, 2});
   EXPECT_THROW(score_case("blind", labels, blind, &reference, {}), InputError);
+}
+
+TEST(Score, TheReferenceTrackDatesEachAutopilotSampleByItsOwnTime) {
+  // flight.csv rows hold the latest autopilot sample: with px4_position_t the track has each
+  // sample once, at its own time; without it, at the times of the rows.
+  const testing::TemporaryDirectory directory;
+  testing::write_file(directory.file("timed.csv"),
+                   "t,px4_x,px4_y,px4_z,px4_position_t\n"
+                   "10.0,,,,\n10.1,1,2,3,10.05\n10.2,1,2,3,10.05\n10.3,4,5,6,10.25\n");
+  const ReferenceTrack timed = io::read_reference_track(directory.file("timed.csv"));
+  ASSERT_EQ(timed.t.size(), 2u);
+  EXPECT_EQ(timed.t[0], 10.05);
+  EXPECT_EQ(timed.t[1], 10.25);
+  EXPECT_EQ(timed.position[1], Vector3(4, 5, 6));
+  testing::write_file(directory.file("rows.csv"), "t,px4_x,px4_y,px4_z\n10.1,1,2,3\n10.2,1,2,3\n10.3,4,5,6\n");
+  const ReferenceTrack rows = io::read_reference_track(directory.file("rows.csv"));
+  ASSERT_EQ(rows.t.size(), 3u);
+  EXPECT_EQ(rows.t[2], 10.3);
 }
 
 TEST(Score, RefusesAnEmptyOrNonIncreasingTrace) {

@@ -227,6 +227,13 @@ struct LogEvaluationSettings {
   double window = 5.0;                     // [s] interval health window
   TestRatioGates gates;
   RangeAid range_aid;
+  /// [s] The GPS receiver's latency: a fix logged at t_fix measured the position at t_fix -
+  /// gps_delay, and the step at t takes it as position + v (t - t_fix + gps_delay), v our
+  /// velocity. 0 by default: the fix is carried from its own time to the step's only. PX4
+  /// allows 110 ms (EKF2_GPS_DELAY), but the fix's velocity is as old as its position, and
+  /// carrying the position alone made the clean logs' GPS innovations 3-9 times larger
+  /// (docs/real-flights.md); a consistent compensation fuses the fix at its own time.
+  double gps_delay = 0.0;
   double setpoint_max_age = 1.0;           // [s] an older setpoint no longer counts
   double max_step = 0.5;                   // [s] a longer IMU gap is integrated as this long
   std::optional<double> declination_override_deg;
@@ -450,8 +457,10 @@ class LogReference {
   /// estimate, each at most setpoint_max_age old, else the start. `sources` gets one letter per
   /// axis: S setpoint, A autopilot estimate, H hold.
   Vector3 centre(std::string& sources) const;
-  /// The autopilot's latest position estimate (NaN before any) and innovation checks.
+  /// The autopilot's latest position estimate (NaN before any) and its log time, and its
+  /// innovation checks.
   Vector3 autopilot_position() const;
+  double autopilot_position_time() const;
   RecordedFlight::AutopilotStatus autopilot_status() const;
 
  private:
@@ -530,6 +539,7 @@ struct LogStep {
   TestRatios test_ratio{};
   RecordedFlight::AutopilotStatus autopilot;  // the latest logged values (NaN before any)
   Vector3 autopilot_position = Vector3::Constant(multicopter::kNaN);
+  double autopilot_position_t = multicopter::kNaN;  // the log time of that sample
 };
 
 struct LogSummary {
