@@ -136,9 +136,29 @@ int evaluate_steps(const EvaluateOptions& options) {
   summary["input"] = std::filesystem::path(options.input).filename().string();
   summary["estimator"] = options.estimator;
   io::write_json_file((output->path() / "summary.json").string(), summary);
-  output->commit();
   std::fprintf(stderr, "copterhealth evaluate: %ld steps with %s -> %s\n  %s\n", flight.rows_read(),
                options.estimator.c_str(), options.out.c_str(), io::step_time_text(estimator->step_time()).c_str());
+  // With the truth: run's metrics.json, scenario.yaml and report for this one estimator (its
+  // files at the top of --out, as "files" says).
+  bool report = false;
+  if (evaluation.metrics) {
+    nlohmann::json metrics = io::run_metrics_header(scenario, evaluation.summary.steps);
+    metrics["input"] = summary["input"];
+    const std::string name = evaluation::output_name(options.estimator);
+    metrics["estimators"][name] = io::estimator_entry_json(*evaluation.metrics, evaluation.summary.mean_H,
+                                                           estimator->step_time());
+    metrics["files"][name] = {{"flight", "flight.csv"}, {"interval_health", "interval_health.csv"}};
+    io::write_json_file((output->path() / "metrics.json").string(), metrics);
+    io::AtomicOutputFile yaml(output->path() / "scenario.yaml");
+    yaml.stream() << io::scenario_text(options.scenario, overrides_of(options.sets));
+    yaml.commit();
+    if (options.figures) {
+      std::fprintf(stderr, "copterhealth evaluate: drawing figures and report.html ...\n");
+      report = make_figures_and_report(output->path().string());
+    }
+  }
+  output->commit();
+  if (report) std::printf("report: %s\n", (std::filesystem::path(options.out) / "report.html").string().c_str());
   return kExitOk;
 }
 
@@ -159,7 +179,8 @@ void add_evaluate_command(CLI::App& app, Action& action) {
   command->add_option("--scenario", options->scenario,
                       "Scenario whose vehicle, noises and estimator settings the model uses (CSV input)")
       ->capture_default_str();
-  command->add_flag("!--no-figures", options->figures, "ULog input: write CSV and JSON only");
+  command->add_flag("!--no-figures", options->figures,
+                    "Write CSV and JSON only (a ULog, or a CSV with truth columns, otherwise gets figures and report.html)");
   command->add_option("--compass", options->compass, "ArduPilot .bin input: MAG, MAG2 or MAG3")->capture_default_str();
   command->add_option("--set", options->sets, "Scenario override KEY=VALUE, e.g. estimator.policy=drop (repeatable)");
   command->add_option("--out", options->out, "Output directory, or - to stream flight.csv rows to stdout")

@@ -55,11 +55,8 @@ int run(const RunOptions& options) {
   std::fprintf(stderr, "copterhealth run: scenario %s, seed %llu, %ld steps, output in %s\n", scenario.name.c_str(),
                static_cast<unsigned long long>(seed), scenario.step_count(), options.out.c_str());
 
-  nlohmann::json metrics = {{"scenario", scenario.name}, {"seed", seed}, {"eps", scenario.health.set.eps},
-                            {"region", std::string(health::to_string(scenario.health.set.region))}, {"window", scenario.health.window},
-                            {"steps", scenario.step_count()}, {"T", scenario.T},
-                            {"status_names", io::status_names_json()}, {"statuses", io::statuses_json()}};
-  metrics["intervals"] = io::to_json(evaluation::status_intervals(scenario));
+  nlohmann::json metrics = io::run_metrics_header(scenario, scenario.step_count());
+  metrics["seed"] = seed;
   std::vector<evaluation::EstimatorFlight> flights;
   const auto& estimators = evaluation::case_study_estimators();
   for (std::size_t e = 0; e < estimators.size(); ++e) {
@@ -78,10 +75,8 @@ int run(const RunOptions& options) {
         });
     flight_csv.commit();
     io::write_interval_health_csv((out / name / "interval_health.csv").string(), flight.interval_health);
-    nlohmann::json entry = io::to_json(*flight.metrics);
-    entry["mean_H"] = flight.summary.mean_H;
+    nlohmann::json entry = io::estimator_entry_json(*flight.metrics, flight.summary.mean_H, flight.step_time);
     entry["time_per_cycle_us"] = flight.seconds_per_cycle * 1e6;
-    io::add_step_time(entry, flight.step_time);
     metrics["estimators"][name] = entry;
     std::fprintf(stderr, " done in %.2f s\n",
                  std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());

@@ -1,9 +1,12 @@
 #!/usr/bin/env python3
-"""Figures and an offline HTML report from the outputs of `copterhealth run --out OUTDIR`.
+"""Figures and an offline HTML report from the outputs of `copterhealth run --out OUTDIR`
+(or of `copterhealth evaluate` on a simulated flight with its truth).
 
 Reads OUTDIR/metrics.json, OUTDIR/scenario.yaml and, per estimator (ekf, classic_imm,
-modified_imm), OUTDIR/<estimator>/flight.csv and OUTDIR/<estimator>/interval_health.csv
-(formats: docs/formats.md and docs/report.md), and writes
+modified_imm), OUTDIR/<estimator>/flight.csv and OUTDIR/<estimator>/interval_health.csv, or
+the files metrics.json "files" names (formats: docs/formats.md and docs/report.md). A figure
+about estimators the run does not have is left out; one about several shows those it has.
+Writes
 
   OUTDIR/figures/*.png   the analogues of Figs. 6-13 of Zhao, Quan & Cai (2017), a
                          reliability diagram and the confusion matrices;
@@ -174,14 +177,18 @@ class RunData:
 
         self.flights = {}
         self.interval_health = {}
+        # Where each estimator's files are: metrics.json "files" (`evaluate` on a simulated
+        # flight keeps its one estimator's at the top), else <estimator>/ as `run` writes them.
+        files = self.metrics.get("files") if isinstance(self.metrics.get("files"), dict) else {}
         for e in self.estimators:
-            flight_path = os.path.join(outdir, e, "flight.csv")
+            own = files.get(e) if isinstance(files.get(e), dict) else {}
+            flight_path = os.path.join(outdir, own.get("flight", os.path.join(e, "flight.csv")))
             if os.path.isfile(flight_path):
                 self.flights[e] = read_csv_columns(
                     flight_path, FLIGHT_COLUMNS + ["mu_%d" % j for j in range(1, self.status_count + 1)])
             else:
                 self.notes.append("%s/flight.csv not found." % e)
-            ih_path = os.path.join(outdir, e, "interval_health.csv")
+            ih_path = os.path.join(outdir, own.get("interval_health", os.path.join(e, "interval_health.csv")))
             if os.path.isfile(ih_path):
                 self.interval_health[e] = read_csv_columns(ih_path)
             else:
@@ -394,6 +401,10 @@ class FigureMaker:
             if os.path.exists(temporary):
                 os.unlink(temporary)
 
+    def present(self, *estimators):
+        """Those of `estimators` the run has, in the order given."""
+        return [e for e in estimators if e in self.run.estimators]
+
     def placeholder(self, title, reason):
         fig = self.Figure(figsize=(8, 2.5), dpi=self.dpi)
         fig.text(0.5, 0.6, title, ha="center", va="center", fontsize=12)
@@ -444,7 +455,7 @@ class FigureMaker:
 
     # -- Fig. 8 -----------------------------------------------------------------------------
     def fig08(self):
-        pair = ("ekf", "modified_imm")  # the modified IMM drawn on top
+        pair = self.present("ekf", "modified_imm")  # the modified IMM drawn on top
         fig, axes = self.time_figure(4, height_per_panel=1.8)
         norms = {}
         for e in pair:
@@ -473,8 +484,8 @@ class FigureMaker:
 
     # -- Fig. 9 -----------------------------------------------------------------------------
     def fig09(self):
-        pair = ("modified_imm", "classic_imm")
-        fig, axes = self.time_figure(2, height_per_panel=2.3)
+        pair = self.present("modified_imm", "classic_imm")
+        fig, axes = self.time_figure(len(pair), height_per_panel=2.3)
         for ax, e in zip(axes, pair):
             columns = self.run.flight(e, "t", *["mu_%d" % j for j in range(1, self.run.status_count + 1)])
             t = columns[0]
@@ -493,8 +504,8 @@ class FigureMaker:
 
     # -- Fig. 10 ----------------------------------------------------------------------------
     def fig10(self):
-        pair = ("modified_imm", "classic_imm")
-        fig, axes = self.time_figure(2, height_per_panel=2.1)
+        pair = self.present("modified_imm", "classic_imm")
+        fig, axes = self.time_figure(len(pair), height_per_panel=2.1)
         for ax, e in zip(axes, pair):
             t, true_mode, mode_id = self.run.flight(e, "t", "mode_true", "mode_id")
             if not np.isfinite(mode_id).any():
@@ -556,8 +567,8 @@ class FigureMaker:
 
     # -- Fig. 13 ----------------------------------------------------------------------------
     def fig13(self):
-        pair = ("modified_imm", "ekf")
-        fig, axes = self.time_figure(2, height_per_panel=1.7)
+        pair = self.present("modified_imm", "ekf")
+        fig, axes = self.time_figure(len(pair), height_per_panel=1.7)
         for ax, e in zip(axes, pair):
             t, rule = self.run.flight(e, "t", "H_threshold")
             ax.plot(t, rule, color=self.run.colours[e], linewidth=1.3, drawstyle="steps-pre",
@@ -697,38 +708,45 @@ class FigureMaker:
 FIGURES = (
     ("fig06_measurements_estimates.png", "Fig. 6",
      "Measurements (grey dots) and modified-IMM estimates of p<sub>x</sub>, p<sub>y</sub>, "
-     "p<sub>z</sub> (NED, z down).", "fig06"),
+     "p<sub>z</sub> (NED, z down).", "fig06", ("modified_imm",)),
     ("fig07_truth_expected_estimates.png", "Fig. 7",
      "Truth, expected value (mission point p<sub>M</sub>) and modified-IMM estimate with the "
-     "per-axis 95&nbsp;% interval from the diagonal of P.", "fig07"),
+     "per-axis 95&nbsp;% interval from the diagonal of P.", "fig07", ("modified_imm",)),
     ("fig08_estimation_error_shs_vs_scs.png", "Fig. 8",
      "Position estimation error per axis and its norm: modified IMM on the SHS model vs the "
      "single EKF on the SCS model, each in its own closed loop.",
-     "fig08"),
+     "fig08", ("ekf", "modified_imm")),
     ("fig09_mode_probabilities.png", "Fig. 9",
      "Health-status (mode) probabilities &mu;<sub>1</sub>..&mu;<sub>4</sub>, modified IMM (top) "
-     "vs classic IMM (bottom).", "fig09"),
+     "vs classic IMM (bottom).", "fig09", ("modified_imm", "classic_imm")),
     ("fig10_recognised_modes.png", "Fig. 10",
      "Recognised health status (0 = no mode above the recognition threshold) against the true "
-     "status, modified vs classic IMM.", "fig10"),
+     "status, modified vs classic IMM.", "fig10", ("modified_imm", "classic_imm")),
     ("fig11_health_degree_modified_imm.png", "Fig. 11",
      "Instantaneous health degree H(k) of the modified IMM with the true event "
      "&lsquo;truth inside the health set&rsquo;, and the interval health degree per window "
-     "(interval_health.csv).", "fig11"),
+     "(interval_health.csv).", "fig11", ("modified_imm",)),
     ("fig12_health_degree_ekf.png", "Fig. 12",
-     "The same from the single EKF (SCS model).", "fig12"),
+     "The same from the single EKF (SCS model).", "fig12", ("ekf",)),
     ("fig13_threshold_rule.png", "Fig. 13",
      "The 0/1 rule &lsquo;estimate inside the health set&rsquo; for the modified IMM and the "
-     "EKF, with the truth.", "fig13"),
+     "EKF, with the truth.", "fig13", ("modified_imm", "ekf")),
     ("reliability_diagram.png", None,
      "Reliability diagram: per bin of H, the observed frequency of the true event against the "
      "mean H (marker area grows with the bin's count); hollow triangles are the 0/1 rule's two "
      "forecasts. Closer to the diagonal is better calibrated; the simulator gives the ground "
-     "truth the paper did not have.", "reliability"),
+     "truth the paper did not have.", "reliability", ESTIMATORS),
     ("confusion_matrices.png", None,
      "Confusion matrices of true vs recognised status, classic and modified IMM (counts of "
-     "steps, colour = share of the row; green frame: recognised = true).", "confusion"),
+     "steps, colour = share of the row; green frame: recognised = true).", "confusion",
+     ("classic_imm", "modified_imm")),
 )
+
+
+def figures_for(run):
+    """The FIGURES entries about at least one estimator of the run (file, paper, caption, method)."""
+    return [(name, paper, caption, method) for name, paper, caption, method, about in FIGURES
+            if any(e in run.estimators for e in about)]
 
 
 def make_figures(run, dpi=150, progress=None):
@@ -737,7 +755,7 @@ def make_figures(run, dpi=150, progress=None):
     directory = os.path.join(run.outdir, "figures")
     os.makedirs(directory, exist_ok=True)
     paths, notes = [], []
-    for name, _paper, _caption, method in FIGURES:
+    for name, _paper, _caption, method in figures_for(run):
         started = time.time()
         path = os.path.join(directory, name)
         try:
@@ -1216,7 +1234,9 @@ def build_html(run, figure_notes=(), figures_drawn=True):
              '<meta name="viewport" content="width=device-width, initial-scale=1">',
              "<title>%s</title>" % _e(title), "<style>%s</style>" % CSS, "</head>", "<body>",
              "<h1>%s</h1>" % _e(title)]
-    facts = [("scenario", meta.get("scenario")), ("seed", meta.get("seed")),
+    # `evaluate` on a recorded flight names its input instead of a seed.
+    source = ("input", meta.get("input")) if meta.get("input") else ("seed", meta.get("seed"))
+    facts = [("scenario", meta.get("scenario")), source,
              ("eps", "%s m" % _short(meta.get("eps")) if _is_number(meta.get("eps"))
               else None),
              ("health region", meta.get("region")),
@@ -1260,7 +1280,7 @@ def build_html(run, figure_notes=(), figures_drawn=True):
         parts.append('<p class="notes">The figures were not drawn (matplotlib missing?): install '
                      'Debian&rsquo;s <code>python3-matplotlib</code> and rerun '
                      '<code>python3 python/report/make_report.py OUTDIR</code>.</p>')
-    for name, paper, caption, _method in FIGURES:
+    for name, paper, caption, _method in figures_for(run):
         mirror = ("<strong>Mirrors paper %s.</strong> " % _e(paper)) if paper else \
             "<strong>Not in the paper.</strong> "
         # Captions are this file's own constant HTML (entities, <sub>); nothing from input.

@@ -88,6 +88,26 @@ json to_json(const evaluation::FlightEvaluation& evaluation, const multicopter::
   return summary;
 }
 
+json run_metrics_header(const multicopter::Scenario& scenario, long steps) {
+  json header = {{"scenario", scenario.name},
+                 {"eps", scenario.health.set.eps},
+                 {"region", std::string(health::to_string(scenario.health.set.region))},
+                 {"window", scenario.health.window},
+                 {"steps", steps},
+                 {"T", scenario.T},
+                 {"status_names", status_names_json()},
+                 {"statuses", statuses_json()}};
+  header["intervals"] = to_json(evaluation::status_intervals(scenario));
+  return header;
+}
+
+json estimator_entry_json(const evaluation::FlightMetrics& metrics, double mean_H, const StepTimeSummary& step_time) {
+  json entry = to_json(metrics);
+  entry["mean_H"] = mean_H;
+  add_step_time(entry, step_time);
+  return entry;
+}
+
 void add_step_time(json& document, const StepTimeSummary& step_time) {
   // To the nanosecond: the clock's differences carry rounding noise below it.
   const auto ns = [](double us) { return std::round(us * 1e3) / 1e3; };

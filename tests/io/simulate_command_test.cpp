@@ -1,6 +1,7 @@
 // `copterhealth simulate` end to end: the CSV contract, determinism, atomic output.
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -112,6 +113,20 @@ TEST(EvaluateCommand, ASimulatedFlightWithTruthGetsTheMetricsOfRun) {
   EXPECT_FALSE(metrics["detection_delay"].empty());
   EXPECT_GT(summary["realtime_margin"].get<double>(), 1.0);
   EXPECT_NE(evaluated.output.find("real-time margin"), std::string::npos);
+  // run's metrics.json for the one estimator, its files at the top, and run's report.
+  const auto metrics_json = nlohmann::json::parse(testing::read_file(dir.file("eval/metrics.json")));
+  const auto& entry = metrics_json["estimators"]["modified_imm"];
+  for (const auto& [key, value] : metrics.items()) EXPECT_EQ(entry[key], value) << key;
+  EXPECT_EQ(entry["mean_H"], summary["mean_H"]);
+  EXPECT_EQ(metrics_json["files"]["modified_imm"]["flight"], "flight.csv");
+  const auto run_all = nlohmann::json::parse(testing::read_file(dir.file("run/metrics.json")));
+  for (const char* key : {"eps", "region", "window", "intervals", "statuses", "T", "steps"})
+    EXPECT_EQ(metrics_json[key], run_all[key]) << key;
+  EXPECT_EQ(metrics_json["input"], "sim.csv");
+  EXPECT_TRUE(std::filesystem::is_regular_file(dir.file("eval/scenario.yaml")));
+  const bool drawn = std::filesystem::is_regular_file(dir.file("eval/report.html"));
+  EXPECT_TRUE(drawn || evaluated.output.find("skipped") != std::string::npos) << evaluated.output;
+  if (drawn) EXPECT_TRUE(std::filesystem::is_regular_file(dir.file("eval/figures/fig11_health_degree_modified_imm.png")));
 }
 
 }  // namespace

@@ -319,3 +319,28 @@ def test_brier_mismatch_is_noted(tmp_path):
     (outdir / "metrics.json").write_text(json.dumps(changed))
     run = make_report.RunData(str(outdir))
     assert any(note.startswith("ekf: brier_threshold recomputed") for note in run.notes)
+
+
+def test_one_estimator_at_the_top_gets_its_figures_only(tmp_path):
+    # `evaluate` on a simulated flight: one estimator, its files where metrics.json "files"
+    # says (the top of OUTDIR), and no figure about estimators it does not have.
+    outdir = tmp_path / "evaluate"
+    metrics = build_outdir(outdir)
+    for estimator in ("ekf", "classic_imm"):
+        del metrics["estimators"][estimator]
+    for name in ("flight.csv", "interval_health.csv"):
+        (outdir / "modified_imm" / name).rename(outdir / name)
+    metrics["files"] = {"modified_imm": {"flight": "flight.csv", "interval_health": "interval_health.csv"}}
+    metrics["input"] = "recorded.csv"
+    (outdir / "metrics.json").write_text(json.dumps(metrics))
+    completed = subprocess.run([sys.executable, str(SCRIPT), str(outdir)], capture_output=True,
+                               text=True, timeout=120)
+    assert completed.returncode == 0, completed.stderr
+    drawn = sorted(p.name for p in (outdir / "figures").iterdir())
+    assert "fig12_health_degree_ekf.png" not in drawn
+    assert {"fig06_measurements_estimates.png", "fig09_mode_probabilities.png",
+            "fig11_health_degree_modified_imm.png", "confusion_matrices.png"} <= set(drawn)
+    html = (outdir / "report.html").read_text(encoding="utf-8")
+    assert "not drawn" not in html
+    assert "fig12" not in html
+    assert "recorded.csv" in html

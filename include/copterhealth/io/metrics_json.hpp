@@ -27,6 +27,13 @@ nlohmann::json statuses_json();
 nlohmann::json to_json(const evaluation::FlightEvaluation& evaluation, const multicopter::Scenario& scenario,
                        const StepTimeSummary& step_time);
 
+/// metrics.json of `run` without its "estimators": scenario, eps, region, window, steps, T, the
+/// status table and the scenario's intervals (`evaluate` on a flight with truth writes the same).
+nlohmann::json run_metrics_header(const multicopter::Scenario& scenario, long steps);
+/// One estimator's entry of metrics.json "estimators": its metrics, mean_H and step costs.
+nlohmann::json estimator_entry_json(const evaluation::FlightMetrics& metrics, double mean_H,
+                                    const StepTimeSummary& step_time);
+
 /// A flight's step costs into `document`: "step_time_us" {p50, p99, p999, max} and
 /// "realtime_margin" (the sample period over the 99.9th percentile; docs/formats.md).
 void add_step_time(nlohmann::json& document, const StepTimeSummary& step_time);
