@@ -29,7 +29,7 @@ using namespace copterhealth;
 using namespace copterhealth::multicopter;
 
 const bench::PaperFlight& recorded() {
-  static const bench::PaperFlight flight = bench::record_flight(io::load_scenario("paper"), "modified-imm");
+  static const bench::PaperFlight flight = bench::record_flight(io::load_scenario("paper"), "modified_imm");
   return flight;
 }
 
@@ -117,8 +117,8 @@ void BM_PaperScenario(benchmark::State& loop, const char* estimator, bool stuck_
   }
 }
 BENCHMARK_CAPTURE(BM_PaperScenario, ekf, "ekf", true)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_PaperScenario, classic_imm, "classic-imm", true)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_PaperScenario, modified_imm, "modified-imm", true)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_PaperScenario, modified_imm_4modes, "modified-imm", false)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PaperScenario, classic_imm, "classic_imm", true)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PaperScenario, modified_imm, "modified_imm", true)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PaperScenario, modified_imm_4modes, "modified_imm", false)->Unit(benchmark::kMillisecond);
 
 }  // namespace

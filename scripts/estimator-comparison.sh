@@ -16,12 +16,12 @@ for s in paper marginal ramp; do
   campaign --scenario "$s" --sweep estimator.stuck_branch=false,true \
     --sweep estimator.policy=drop,inflate,discard --out "$out/policies_$s"
   # The modified IMM's two modifications one at a time (mixed + none is the classic IMM).
-  campaign --scenario "$s" --estimators classic-imm,modified-imm \
+  campaign --scenario "$s" --estimators classic_imm,modified_imm \
     --sweep estimator.modified_covariance=mixed,own,mixed-no-spread \
     --sweep estimator.modified_transition_update=none,relabel --out "$out/modifications_$s"
 done
 # Unit dependence of the policies: the estimators' measurement rows in SI or in cm and degrees.
-campaign --scenario paper --estimators classic-imm,modified-imm --sweep estimator.measurement_units=si,cm-deg \
+campaign --scenario paper --estimators classic_imm,modified_imm --sweep estimator.measurement_units=si,cm-deg \
   --sweep estimator.policy=drop,inflate,discard --out "$out/units_paper"
 python=$(bash scripts/find-python.sh)
 "$python" python/report/campaign_table.py "$out"/policies_* "$out"/modifications_* "$out"/units_paper > "$out/tables.md"

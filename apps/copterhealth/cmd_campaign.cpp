@@ -93,7 +93,7 @@ nlohmann::json summary_json(const evaluation::CampaignSpec& spec, const std::vec
         const std::string& name = evaluation::run_metric_names()[m];
         if ((name == kTimingMetric) == timing) metrics[name] = aggregate_json(results, p, estimator, m);
       }
-      point["estimators"][evaluation::output_name(estimator)] = metrics;
+      point["estimators"][estimator] = metrics;
     }
     summary["points"].push_back(point);
   }
@@ -279,7 +279,10 @@ void add_campaign_command(CLI::App& app, Action& action) {
   command->add_option("--scenario", options->scenario, "Built-in scenario name or YAML file")->capture_default_str();
   command->add_option("--set", options->sets, "Scenario override KEY=VALUE (repeatable)");
   command->add_option("--sweep", options->sweeps, "Swept key KEY=V1,V2,... (repeatable; Cartesian product)");
-  command->add_option("--estimators", options->estimators, "Estimators to fly")->delimiter(',')->capture_default_str();
+  command->add_option("--estimators", options->estimators, "Estimators to fly")
+      ->delimiter(',')
+      ->transform(estimator_spelling())
+      ->capture_default_str();
   command->add_option("--out", options->out, "Output directory")->capture_default_str();
   command->callback([&action, options] { action = [options] { return campaign(*options); }; });
 }

@@ -24,7 +24,7 @@ namespace {
 struct EvaluateOptions {
   std::vector<std::string> sets;  // --set KEY=VALUE scenario overrides
   std::string input;
-  std::string estimator = "modified-imm";
+  std::string estimator = "modified_imm";
   std::string scenario = "paper";
   std::string out = "copterhealth-evaluate";
   bool figures = true;
@@ -144,7 +144,7 @@ int evaluate_steps(const EvaluateOptions& options) {
   if (evaluation.metrics) {
     nlohmann::json metrics = io::run_metrics_header(scenario, evaluation.summary.steps);
     metrics["input"] = summary["input"];
-    const std::string name = evaluation::output_name(options.estimator);
+    const std::string& name = options.estimator;
     metrics["estimators"][name] = io::estimator_entry_json(*evaluation.metrics, evaluation.summary.mean_H,
                                                            estimator->step_time());
     metrics["files"][name] = {{"flight", "flight.csv"}, {"interval_health", "interval_health.csv"}};
@@ -174,7 +174,8 @@ void add_evaluate_command(CLI::App& app, Action& action) {
   command->add_option("--input", options->input,
                       "Recorded flight: CSV (simulate's format), - for stdin, or a PX4 ULog (.ulg)")
       ->required();
-  command->add_option("--estimator", options->estimator, "ekf, classic-imm or modified-imm (a ULog: the IMMs)")
+  command->add_option("--estimator", options->estimator, "ekf, classic_imm or modified_imm (a ULog: the IMMs)")
+      ->transform(estimator_spelling())
       ->capture_default_str();
   command->add_option("--scenario", options->scenario,
                       "Scenario whose vehicle, noises and estimator settings the model uses (CSV input)")

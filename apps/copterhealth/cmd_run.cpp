@@ -60,7 +60,7 @@ int run(const RunOptions& options) {
   std::vector<evaluation::EstimatorFlight> flights;
   const auto& estimators = evaluation::case_study_estimators();
   for (std::size_t e = 0; e < estimators.size(); ++e) {
-    const std::string name = evaluation::output_name(estimators[e]);
+    const std::string& name = estimators[e];
     const auto started = std::chrono::steady_clock::now();
     std::fprintf(stderr, "[%zu/%zu] %-13s flying and evaluating ...", e + 1, estimators.size(), estimators[e].c_str());
     std::filesystem::create_directories(out / name);

@@ -54,6 +54,7 @@ void add_simulate_command(CLI::App& app, Action& action) {
                          for (const auto& n : multicopter::observer_names()) names += (names.empty() ? "" : ", ") + n;
                          return names;
                        }())
+      ->transform(estimator_spelling())
       ->capture_default_str();
   simulate->add_option("--out", options->out, "Output CSV file")->required();
   simulate->callback([&action, options] { action = [options] { return run_simulate(*options); }; });

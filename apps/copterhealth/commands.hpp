@@ -23,6 +23,10 @@ CLI::Validator non_negative_integer();
 /// Checks an option's text is an integer from `lowest` to `highest`.
 CLI::Validator integer_in(long lowest, long highest);
 
+/// An estimator or observer option's value in its one spelling (evaluation::estimator_name);
+/// an old spelling is accepted with a note on stderr.
+CLI::Validator estimator_spelling();
+
 /// "a, b and c"; the names of `app`'s commands.
 std::string listed(const std::vector<std::string>& names);
 std::vector<std::string> command_names(const CLI::App& app);

@@ -10,6 +10,7 @@
 #include "commands.hpp"
 #include "copterhealth/core/error.hpp"
 #include "copterhealth/core/interrupt.hpp"
+#include "copterhealth/evaluation/estimators.hpp"
 
 namespace copterhealth::cli {
 
@@ -42,6 +43,20 @@ CLI::Validator integer_in(long lowest, long highest) {
         return value < lowest || value > highest ? expected : std::string();
       },
       "INTEGER in [" + std::to_string(lowest) + ", " + std::to_string(highest) + "]");
+}
+
+CLI::Validator estimator_spelling() {
+  return CLI::Validator(
+      [](std::string& value) {
+        if (evaluation::is_old_estimator_spelling(value)) {
+          const std::string name = evaluation::estimator_name(value);
+          std::fprintf(stderr, "copterhealth: note: '%s' is the old spelling of '%s' (still accepted)\n",
+                       value.c_str(), name.c_str());
+          value = name;
+        }
+        return std::string();
+      },
+      "", "estimator spelling");
 }
 
 /// "a, b and c".

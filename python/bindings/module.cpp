@@ -95,13 +95,23 @@ std::string shape_text(const py::array& array) {
   return text + (array.ndim() == 1 ? ",)" : ")");
 }
 
+/// An estimator or observer argument in its one spelling; an old one ("modified-imm") is
+/// accepted with a DeprecationWarning.
+std::string estimator_argument(const std::string& name) {
+  if (!evaluation::is_old_estimator_spelling(name)) return name;
+  const std::string canonical = evaluation::estimator_name(name);
+  const std::string message = "'" + name + "' is the old spelling of '" + canonical + "' (still accepted)";
+  if (PyErr_WarnEx(PyExc_DeprecationWarning, message.c_str(), 2) != 0) throw py::error_already_set();
+  return canonical;
+}
+
 // ---------------------------------------------------------------------------------------------
 // simulate
 
 py::dict simulate(const py::object& scenario_name, std::optional<std::uint64_t> seed, const std::string& observer_name,
                   const py::object& overrides) {
   const multicopter::Scenario scenario = load_scenario(scenario_name, overrides);
-  const auto observer = evaluation::observer_for(observer_name, scenario);
+  const auto observer = evaluation::observer_for(estimator_argument(observer_name), scenario);
   std::vector<double> t, x_true, u, y, pM;
   std::vector<std::int64_t> mode_true;
   const auto steps = static_cast<std::size_t>(std::max(0L, scenario.step_count()));
@@ -308,8 +318,9 @@ py::dict evaluate_steps(io::RecordedFlightCsv& flight, const std::string& path, 
   return columns.to_dict();
 }
 
-py::dict evaluate(const py::object& data, const std::string& estimator_name, const py::object& scenario_name,
+py::dict evaluate(const py::object& data, const std::string& estimator_argument_text, const py::object& scenario_name,
                   const py::object& overrides, const std::string& compass) {
+  const std::string estimator_name = estimator_argument(estimator_argument_text);
   const bool is_mapping = py::isinstance<py::dict>(data) ||
                           py::isinstance(data, py::module_::import("collections.abc").attr("Mapping"));
   if (!is_mapping) {
@@ -338,7 +349,7 @@ py::dict evaluate(const py::object& data, const std::string& estimator_name, con
 class Estimator {
  public:
   Estimator(const std::string& estimator, const py::object& scenario, const py::object& overrides)
-      : name_(estimator), estimator_(load_scenario(scenario, overrides), estimator, false) {}
+      : name_(estimator_argument(estimator)), estimator_(load_scenario(scenario, overrides), name_, false) {}
 
   py::array_t<double> step(const py::object& u_in, const py::object& y_in, std::optional<double> t,
                            const py::object& pM_in) {
@@ -687,12 +698,12 @@ PYBIND11_MODULE(copterhealth, m) {
 
 scenario: a built-in scenario name ("paper", "marginal", "ramp") or a YAML file path.
 seed: the random seed (default: the scenario's). observer: the observer in the loop (ideal,
-measured, ekf, classic-imm, modified-imm). overrides: scenario keys to change, like the CLI's
+measured, ekf, classic_imm, modified_imm). overrides: scenario keys to change, like the CLI's
 --set: {"estimator.policy": "drop"} or ["estimator.policy=drop"].
 Returns a dict of NumPy arrays over the N steps: t (N,), x_true (N,12), u (N,4),
 y (N,12; NaN: no reading), mode_true (N,; 1..4), pM (N,3).)");
 
-  m.def("evaluate", &evaluate, py::arg("data"), py::arg("estimator") = "modified-imm", py::arg("scenario") = py::none(),
+  m.def("evaluate", &evaluate, py::arg("data"), py::arg("estimator") = "modified_imm", py::arg("scenario") = py::none(),
         py::arg("overrides") = py::none(), py::arg("compass") = "MAG",
         R"(Run an estimator on a recorded flight, as `copterhealth evaluate`.
 
@@ -700,10 +711,10 @@ data: a dict with t (N,), u (N,4), y (N,12) and optionally mode_true and x_true 
 pM (N,3) and k (N,) -- simulate()'s output is one -- or the path of a recorded flight, told
 apart by its content as the CLI does: a CSV in simulate's format, a PX4 ULog or an ArduPilot
 DataFlash log (compass: MAG, MAG2 or MAG3).
-For steps (a dict or a CSV): estimator ekf, classic-imm, modified-imm (or measured); scenario
+For steps (a dict or a CSV): estimator ekf, classic_imm, modified_imm (or measured); scenario
 (default "paper") and overrides as for simulate: the scenario gives the model, the health
 settings and (without pM) the mission.
-For a real log: estimator classic-imm or modified-imm; no scenario; overrides are the log
+For a real log: estimator classic_imm or modified_imm; no scenario; overrides are the log
 settings of `evaluate --set` (docs/real-flights.md), e.g. {"health.eps": 5}; x_est holds the
 log model's states (position, velocity, Euler angles, accelerometer bias).
 Returns a dict: t (N,), x_est (N,12), mu (N,4; NaN for an estimator without health statuses),
@@ -743,7 +754,7 @@ over which the position error is taken. Returns {"dwell_s", "error_window_s", "c
   py::class_<Estimator>(m, "Estimator", R"(An estimator for online use, one step at a time, with the same
 start and results as evaluate(): the first step's readings start the filter.)")
       .def(py::init<const std::string&, const py::object&, const py::object&>(),
-           py::arg("estimator") = "modified-imm", py::arg("scenario") = "paper", py::arg("overrides") = py::none())
+           py::arg("estimator") = "modified_imm", py::arg("scenario") = "paper", py::arg("overrides") = py::none())
       .def("step", &Estimator::step, py::arg("u"), py::arg("y"), py::arg("t") = py::none(),
            py::arg("pM") = py::none(),
            R"(One step: u (4,) applied input, y (12,) readings (NaN: none); t [s] (default k T) and

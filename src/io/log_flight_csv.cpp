@@ -16,6 +16,16 @@ namespace copterhealth::io {
 using evaluation::LogEvaluationSettings;
 using evaluation::LogStep;
 
+namespace {
+
+// Columns added after the first release go at the end, whatever their place in the model's
+// vectors: the column list is a contract (docs/formats.md). The range finder's reading and
+// test ratio are such columns.
+bool appended_row(int row) { return row == multicopter::imu::kRangeD; }
+bool appended_group(const evaluation::TestRatioGroup& group) { return appended_row(group.first); }
+
+}  // namespace
+
 std::vector<std::string> log_flight_columns() {
   std::vector<std::string> columns = {
       "k", "t", "est_px", "est_py", "est_pz", "est_vx", "est_vy", "est_vz", "est_phi", "est_theta", "est_psi",
@@ -23,12 +33,15 @@ std::vector<std::string> log_flight_columns() {
   for (int j = 1; j <= multicopter::kHealthStatusCount; ++j) columns.push_back("mu_" + std::to_string(j));
   columns.insert(columns.end(), {"mode_id", "H", "H_threshold", "pM_x", "pM_y", "pM_z", "pM_source", "y_gps_n",
                                  "y_gps_e", "y_gps_d", "y_gps_vn", "y_gps_ve", "y_gps_vd", "y_baro_d", "y_heading",
-                                 "y_range_d", "y_mag_strength", "y_gps_accuracy", "y_gps_report", "y_baro_report",
+                                 "y_mag_strength", "y_gps_accuracy", "y_gps_report", "y_baro_report",
                                  "y_mag_report"});
-  for (const auto& group : evaluation::kTestRatioGroups) columns.push_back("test_ratio_" + std::string(group.name));
+  for (const auto& group : evaluation::kTestRatioGroups)
+    if (!appended_group(group)) columns.push_back("test_ratio_" + std::string(group.name));
   columns.insert(columns.end(), {"px4_x", "px4_y", "px4_z", "px4_pos_test_ratio", "px4_vel_test_ratio",
                                  "px4_hgt_test_ratio", "px4_mag_test_ratio", "px4_gps_check_fail_flags",
-                                 "px4_position_t"});
+                                 "px4_position_t", "y_range_d"});
+  for (const auto& group : evaluation::kTestRatioGroups)
+    if (appended_group(group)) columns.push_back("test_ratio_" + std::string(group.name));
   return columns;
 }
 
@@ -47,13 +60,19 @@ void write_log_flight_row(std::ostream& out, const LogStep& step) {
   line << ',' << step.mode_id << ',' << step.H << ',' << step.H_threshold;
   for (int i = 0; i < 3; ++i) line << ',' << step.reference[i];
   line << ',' << step.reference_source;
-  for (double y : step.y) (line << ',').value_or_empty(y);
-  for (double r : step.test_ratio) (line << ',').value_or_empty(r);
+  for (int row = 0; row < multicopter::imu::kMeasurementDim; ++row)
+    if (!appended_row(row)) (line << ',').value_or_empty(step.y[static_cast<std::size_t>(row)]);
+  for (std::size_t g = 0; g < evaluation::kTestRatioGroups.size(); ++g)
+    if (!appended_group(evaluation::kTestRatioGroups[g])) (line << ',').value_or_empty(step.test_ratio[g]);
   for (int i = 0; i < 3; ++i) (line << ',').value_or_empty(step.autopilot_position[i]);
   const auto& a = step.autopilot;
   for (double v : {a.pos_test_ratio, a.vel_test_ratio, a.hgt_test_ratio, a.mag_test_ratio, a.gps_check_fail_flags})
     (line << ',').value_or_empty(v);
   (line << ',').value_or_empty(step.autopilot_position_t);
+  for (int row = 0; row < multicopter::imu::kMeasurementDim; ++row)
+    if (appended_row(row)) (line << ',').value_or_empty(step.y[static_cast<std::size_t>(row)]);
+  for (std::size_t g = 0; g < evaluation::kTestRatioGroups.size(); ++g)
+    if (appended_group(evaluation::kTestRatioGroups[g])) (line << ',').value_or_empty(step.test_ratio[g]);
   line << '\n';
 }
 

@@ -27,7 +27,7 @@ TEST(Campaign, SweepsParseAndExpandToTheirCartesianProduct) {
 
   CampaignSpec spec;
   spec.sweeps = {eps, parse_sweep("estimator.policy=drop,inflate,discard")};
-  spec.estimators = {"ekf", "modified-imm"};
+  spec.estimators = {"ekf", "modified_imm"};
   spec.runs = 5;
   const auto points = sweep_points(spec);
   ASSERT_EQ(points.size(), 6u);
@@ -85,7 +85,7 @@ CampaignSpec short_campaign() {
   };
   spec.overrides = {{"duration", "12"}};  // healthy, then the GPS noise of Table 5 from 6 s
   spec.sweeps = {parse_sweep("health.eps=0.2,0.3")};
-  spec.estimators = {"ekf", "modified-imm"};
+  spec.estimators = {"ekf", "modified_imm"};
   spec.runs = 3;
   spec.seed = 11;
   return spec;
@@ -133,14 +133,14 @@ TEST(Campaign, ResultsDoNotDependOnThreadsOrOnHowTheFlightsAreSplit) {
 
 TEST(Campaign, RunIIsTheStandaloneFlightWithTheDerivedSeed) {
   const CampaignSpec spec = short_campaign();
-  const std::size_t index = 2 * 3 * 2 - 1;  // last flight: point eps=0.3, run 2, modified-imm
+  const std::size_t index = 2 * 3 * 2 - 1;  // last flight: point eps=0.3, run 2, modified_imm
   const RunResult flight = run_campaign(spec, index, index + 1, 1).front();
   EXPECT_EQ(flight.point, 1u);
   EXPECT_EQ(flight.run, 2);
-  EXPECT_EQ(flight.estimator, "modified-imm");
+  EXPECT_EQ(flight.estimator, "modified_imm");
   EXPECT_EQ(flight.seed, Random::derive_seed(11, 2));
   const auto scenario = io::load_scenario("paper", {{"duration", "12"}, {"health.eps", "0.3"}});
-  const EstimatorFlight alone = fly_and_evaluate(scenario, Random::derive_seed(11, 2), "modified-imm");
+  const EstimatorFlight alone = fly_and_evaluate(scenario, Random::derive_seed(11, 2), "modified_imm");
   ASSERT_TRUE(alone.metrics.has_value());
   expect_same_metrics(flight.metrics, run_metrics(alone));
   EXPECT_GT(flight.metrics.identification_accuracy, 0.9);  // a real IMM flight, not an empty record

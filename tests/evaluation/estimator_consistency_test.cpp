@@ -79,7 +79,7 @@ TEST(EstimatorConsistency, EkfNeesWithinChiSquareBoundsOnHealthyFlight) { expect
 // On healthy data the IMM's fused estimate must be as consistent as the EKF's: its anomaly modes
 // carry little weight and their estimates stay close to the healthy one.
 TEST(EstimatorConsistency, ModifiedImmNeesWithinChiSquareBoundsOnHealthyFlight) {
-  expect_consistent("modified-imm");
+  expect_consistent("modified_imm");
 }
 
 // The NEES check can fail: a filter told the noise is 4x smaller than it is (covariance 16x too
@@ -152,16 +152,16 @@ void expect_each_anomaly_raises_its_status(const std::string& observer_name, boo
 }
 
 TEST(EstimatorResponse, EachAnomalyRaisesItsOwnStatusModifiedImm) {
-  expect_each_anomaly_raises_its_status("modified-imm", true);
+  expect_each_anomaly_raises_its_status("modified_imm", true);
 }
 
 TEST(EstimatorResponse, EachAnomalyRaisesItsOwnStatusClassicImm) {
-  expect_each_anomaly_raises_its_status("classic-imm", true);
+  expect_each_anomaly_raises_its_status("classic_imm", true);
 }
 
 TEST(EstimatorResponse, EachVisibleAnomalyRaisesItsOwnStatusWithThePapersFourModes) {
-  expect_each_anomaly_raises_its_status("modified-imm", false);
-  expect_each_anomaly_raises_its_status("classic-imm", false);
+  expect_each_anomaly_raises_its_status("modified_imm", false);
+  expect_each_anomaly_raises_its_status("classic_imm", false);
 }
 
 /// Symmetric (to rounding) and positive definite.
@@ -227,7 +227,7 @@ std::vector<Vector<kHealthStatusCount>> status_probabilities(const std::string& 
       "paper", {{"estimator.policy", policy}, {"estimator.measurement_units", units}});
   scenario.duration = duration;
   std::vector<Vector<kHealthStatusCount>> probabilities;
-  const auto observer = make_observer("modified-imm", scenario);
+  const auto observer = make_observer("modified_imm", scenario);
   EstimateSnapshot snapshot;
   simulate(scenario, 1, *observer, [&](const StepRecord&, const Observer& o) {
     o.snapshot(snapshot);

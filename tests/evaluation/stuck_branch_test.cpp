@@ -12,7 +12,7 @@ namespace {
 std::pair<double, double> lost_interval_accuracy(bool stuck_branch) {
   const auto scenario = io::load_scenario(
       "paper", {{"estimator.stuck_branch", stuck_branch ? "true" : "false"}});
-  const auto flight = fly_and_evaluate(scenario, 1, "modified-imm");
+  const auto flight = fly_and_evaluate(scenario, 1, "modified_imm");
   const auto& intervals = status_intervals(scenario);
   double baro = -1, gps = -1;
   for (std::size_t i = 0; i < intervals.size(); ++i) {

@@ -3,6 +3,7 @@
 // cut in the middle, random bytes and a valid header over random bytes.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -16,6 +17,7 @@
 #include <vector>
 
 #include "copterhealth/core/error.hpp"
+#include "copterhealth/io/log_flight_csv.hpp"
 #include "copterhealth/io/px4_flight.hpp"
 #include "copterhealth/io/ulog.hpp"
 #include "support/cli.hpp"
@@ -86,6 +88,24 @@ TEST(Px4Flight, CleanMissionMapsEverySensorTopicAndTheSetpoints) {
   EXPECT_LT(worst_vertical, 3.0);
   // The magnetometer field is the calibrated one (|B| 0.45-0.50 G in SOURCES.md).
   for (const auto& m : flight.magnetometer) EXPECT_NEAR(m.value.norm(), 0.475, 0.06);
+}
+
+TEST(LogFlightCsv, NewColumnsAreAppendedAfterTheFirstReleasesInTheirOrder) {
+  // The columns of the first release, written out by hand: a contract (docs/formats.md).
+  const std::vector<std::string> first = {
+      "k", "t", "est_px", "est_py", "est_pz", "est_vx", "est_vy", "est_vz", "est_phi", "est_theta", "est_psi",
+      "est_bax", "est_bay", "est_baz", "std_px", "std_py", "std_pz", "mu_1", "mu_2", "mu_3", "mu_4", "mode_id", "H",
+      "H_threshold", "pM_x", "pM_y", "pM_z", "pM_source", "y_gps_n", "y_gps_e", "y_gps_d", "y_gps_vn", "y_gps_ve",
+      "y_gps_vd", "y_baro_d", "y_heading", "y_mag_strength", "y_gps_accuracy", "y_gps_report", "y_baro_report",
+      "y_mag_report", "test_ratio_gps_pos", "test_ratio_gps_vel", "test_ratio_gps_hgt", "test_ratio_baro",
+      "test_ratio_mag", "test_ratio_mag_strength", "test_ratio_gps_accuracy", "px4_x", "px4_y", "px4_z",
+      "px4_pos_test_ratio", "px4_vel_test_ratio", "px4_hgt_test_ratio", "px4_mag_test_ratio",
+      "px4_gps_check_fail_flags"};
+  const auto columns = io::log_flight_columns();
+  ASSERT_GE(columns.size(), first.size());
+  EXPECT_TRUE(std::equal(first.begin(), first.end(), columns.begin()));
+  const std::vector<std::string> appended(columns.begin() + static_cast<std::ptrdiff_t>(first.size()), columns.end());
+  EXPECT_EQ(appended, (std::vector<std::string>{"px4_position_t", "y_range_d", "test_ratio_range"}));
 }
 
 TEST(Px4Flight, CleanMissionHasADownwardRangeFinderAndTheAutopilotsSettingsForIt) {

@@ -89,6 +89,22 @@ TEST(SimulateCommand, RefusalsLeaveNoOutputFile) {
 namespace copterhealth {
 namespace {
 
+TEST(EvaluateCommand, TheOldSpellingOfAnEstimatorIsAcceptedWithANote) {
+  testing::TemporaryDirectory dir;
+  const std::string short_flight = " --set duration=2";
+  const auto old = testing::run_cli("simulate --observer modified-imm" + short_flight + " --out '" + dir.file("old.csv") + "'");
+  ASSERT_EQ(old.exit_code, 0) << old.output;
+  EXPECT_NE(old.output.find("note: 'modified-imm' is the old spelling of 'modified_imm'"), std::string::npos) << old.output;
+  ASSERT_EQ(testing::run_cli("simulate --observer modified_imm" + short_flight + " --out '" + dir.file("new.csv") + "'").exit_code, 0);
+  EXPECT_EQ(testing::read_file(dir.file("old.csv")), testing::read_file(dir.file("new.csv")));
+  const auto evaluated = testing::run_cli("evaluate --input '" + dir.file("new.csv") + "' --estimator classic-imm" +
+                                          short_flight + " --no-figures --out '" + dir.file("eval") + "'");
+  ASSERT_EQ(evaluated.exit_code, 0) << evaluated.output;
+  const auto metrics = nlohmann::json::parse(testing::read_file(dir.file("eval/metrics.json")));
+  EXPECT_TRUE(metrics["estimators"].contains("classic_imm")) << metrics["estimators"].dump();
+  EXPECT_EQ(nlohmann::json::parse(testing::read_file(dir.file("eval/summary.json")))["estimator"], "classic_imm");
+}
+
 TEST(EvaluateCommand, ASimulatedFlightWithTruthGetsTheMetricsOfRun) {
   // The modified IMM re-run offline on the flight it flew in the loop recognises exactly the
   // same statuses as in `run` (seed 1, the paper scenario's first 40 s, its first anomalies);
@@ -96,8 +112,8 @@ TEST(EvaluateCommand, ASimulatedFlightWithTruthGetsTheMetricsOfRun) {
   // so the position error within 2% (1.3% over these 40 s, 0.1% over the whole 160 s).
   testing::TemporaryDirectory dir;
   const std::string first_40_s = " --set duration=40";
-  ASSERT_EQ(testing::run_cli("simulate --observer modified-imm" + first_40_s + " --out '" + dir.file("sim.csv") + "'").exit_code, 0);
-  const auto evaluated = testing::run_cli("evaluate --input '" + dir.file("sim.csv") + "' --estimator modified-imm" +
+  ASSERT_EQ(testing::run_cli("simulate --observer modified_imm" + first_40_s + " --out '" + dir.file("sim.csv") + "'").exit_code, 0);
+  const auto evaluated = testing::run_cli("evaluate --input '" + dir.file("sim.csv") + "' --estimator modified_imm" +
                                           first_40_s + " --out '" + dir.file("eval") + "'");
   ASSERT_EQ(evaluated.exit_code, 0) << evaluated.output;
   ASSERT_EQ(testing::run_cli("run --no-figures" + first_40_s + " --out '" + dir.file("run") + "'").exit_code, 0);

@@ -77,7 +77,7 @@ TEST(LongRun, MillionStepsWithEveryAnomalyKindKeepEveryEstimatorValid) {
   const multicopter::Scenario scenario = io::parse_scenario(io::builtin_scenario_text("paper"), "paper", overrides);
   ASSERT_EQ(std::lround(scenario.duration / scenario.T), 1'000'000);
   ASSERT_EQ(scenario.anomalies.size(), 60u);
-  for (const std::string name : {"ekf", "classic-imm", "modified-imm"}) {
+  for (const std::string name : {"ekf", "classic_imm", "modified_imm"}) {
     const auto started = std::chrono::steady_clock::now();
     auto observer = multicopter::make_observer(name, scenario);
     evaluation::FlightEvaluator evaluator(scenario, true);

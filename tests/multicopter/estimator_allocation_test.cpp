@@ -24,7 +24,7 @@ struct RecordedFlight {
 
 RecordedFlight record(const Scenario& scenario) {
   RecordedFlight flight;
-  const auto observer = make_observer("modified-imm", scenario);
+  const auto observer = make_observer("modified_imm", scenario);
   simulate(scenario, 1, *observer, [&](const StepRecord& step, const Observer&) {
     flight.u.push_back(step.u);
     flight.y.push_back(step.y);
@@ -59,7 +59,7 @@ TEST(EstimatorAllocation, CaseStudyStepsDoNotAllocate) {
     scenario.estimator.stuck_branch = stuck_branch;  // 4 modes (the paper's) or 7
     const RecordedFlight flight = record(scenario);
     ASSERT_EQ(flight.u.size(), 16000u);
-    for (const char* name : {"ekf", "classic-imm", "modified-imm"}) {
+    for (const char* name : {"ekf", "classic_imm", "modified_imm"}) {
       const auto observer = make_observer(name, scenario);
       ASSERT_TRUE(observer);
       EXPECT_EQ(allocations_over_flight(scenario, flight, *observer), 0)

@@ -147,11 +147,11 @@ def test_simulate_with_an_estimator_in_the_loop_and_overrides_as_set_strings():
 # ---------------------------------------------------------------------------------------------
 # evaluate
 
-@pytest.mark.parametrize("estimator", ["modified-imm", "ekf"])
+@pytest.mark.parametrize("estimator", ["modified_imm", "ekf"])
 def test_evaluate_gives_the_cli_evaluate_estimates(medium_flight, estimator):
     sim, csv, directory = medium_flight
     out = directory / ("eval-" + estimator)
-    run_cli("evaluate", "--input", csv, "--estimator", estimator, "--out", out)
+    run_cli("evaluate", "--input", csv, "--estimator", estimator, "--out", out, "--no-figures")
     flight = read_csv(out / "flight.csv")
     names = ["px", "py", "pz", "vx", "vy", "vz", "phi", "theta", "psi", "wphi", "wtheta", "wpsi"]
     cli_x = np.stack([flight["est_" + n] for n in names], 1)
@@ -175,7 +175,7 @@ def test_evaluate_gives_the_cli_evaluate_estimates(medium_flight, estimator):
         else:
             np.testing.assert_allclose(result["mu"], cli_mu, rtol=1e-15, atol=0)
             np.testing.assert_array_equal(result["mode_id"], flight["mode_id"])
-    if estimator == "modified-imm":
+    if estimator == "modified_imm":
         # The modified IMM recognises the GPS noise (status 2) for most of 6-20 s.
         gps = (sim["t"] > 8.0) & (sim["t"] < 20.0)
         assert np.mean(result["mode_id"][gps] == 2) > 0.5
@@ -209,8 +209,8 @@ def test_evaluate_takes_overrides_like_set(medium_flight):
 
 def test_step_by_step_estimator_equals_batch_evaluate(medium_flight):
     sim = medium_flight[0]
-    batch = copterhealth.evaluate(sim, estimator="modified-imm")
-    online = copterhealth.Estimator("modified-imm")
+    batch = copterhealth.evaluate(sim, estimator="modified_imm")
+    online = copterhealth.Estimator("modified_imm")
     assert online.k == 0 and math.isnan(online.H) and online.mode_id == -1
     for i in range(sim["t"].shape[0]):
         x = online.step(sim["u"][i], sim["y"][i], t=sim["t"][i], pM=sim["pM"][i])
@@ -283,6 +283,16 @@ def test_health_degree_matches_the_cli(tmp_path):
 
 # ---------------------------------------------------------------------------------------------
 # Errors: the CLI's messages
+
+def test_the_old_spelling_of_an_estimator_is_accepted_with_a_deprecation_warning():
+    with pytest.warns(DeprecationWarning, match="'classic-imm' is the old spelling of 'classic_imm'"):
+        old = copterhealth.simulate("paper", seed=3, observer="classic-imm", overrides=SHORT)
+    new = copterhealth.simulate("paper", seed=3, observer="classic_imm", overrides=SHORT)
+    for key in new:
+        np.testing.assert_array_equal(old[key], new[key], err_msg=key)
+    with pytest.warns(DeprecationWarning):
+        copterhealth.Estimator("modified-imm")
+
 
 def test_unknown_observer_and_estimator_have_the_cli_messages(tmp_path):
     with pytest.raises(copterhealth.InputError) as raised:
@@ -476,8 +486,8 @@ def test_evaluate_of_a_real_ulog_matches_the_cli(tmp_path):
                     reason="shared flight logs not beside the source tree")
 def test_evaluate_of_a_dataflash_log_with_its_compass_and_settings_matches_the_cli(tmp_path):
     path = SHARED_LOGS / "ardupilot_copter_log171_compass_ekf_crash.bin"
-    result = copterhealth.evaluate(path, "classic-imm", compass="MAG3", overrides={"health.eps": 5})
-    run_cli("evaluate", "--input", path, "--estimator", "classic-imm", "--compass", "MAG3",
+    result = copterhealth.evaluate(path, "classic_imm", compass="MAG3", overrides={"health.eps": 5})
+    run_cli("evaluate", "--input", path, "--estimator", "classic_imm", "--compass", "MAG3",
             "--set", "health.eps=5", "--no-figures", "--out", tmp_path / "eval")
     cli = read_csv(tmp_path / "eval" / "flight.csv")
     np.testing.assert_array_equal(result["t"], cli["t"])

@@ -23,7 +23,7 @@ def summary():
     modified["identification_accuracy"] = metric(0.981, 0.977, 0.985)
     ekf = {name: metric(1.0, 0.9, 1.1) for name in NAMES}
     ekf["identification_accuracy"] = {"n": 0, "mean": None, "std": None, "ci95": [None, None]}
-    return {"scenario": "paper", "runs": 10, "seed": 1, "estimators": ["ekf", "modified-imm"],
+    return {"scenario": "paper", "runs": 10, "seed": 1, "estimators": ["ekf", "modified_imm"],
             "set": {}, "points": [{"label": "estimator.policy=drop", "sweep": {"estimator.policy": "drop"},
                                    "estimators": {"ekf": ekf, "modified_imm": modified}}]}
 

@@ -10,7 +10,8 @@
 
 namespace copterhealth::multicopter {
 
-/// Names accepted by make_observer.
+/// Names accepted by make_observer: ideal, measured, ekf, classic_imm, modified_imm (the
+/// spellings of outputs, files and keys; evaluation::estimator_name takes the old ones too).
 std::vector<std::string> observer_names();
 
 /// The observer `name` configured from the scenario; nullptr when the name is unknown.
