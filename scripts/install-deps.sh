@@ -7,6 +7,7 @@ packages=(
   libeigen3-dev libcli11-dev nlohmann-json3-dev libyaml-cpp-dev
   libgtest-dev libbenchmark-dev libboost-dev libssl-dev
   python3 python3-matplotlib python3-numpy python3-pytest python3-dev pybind11-dev
+  python3-venv python3-pip python3-setuptools   # scripts/pip-check.sh: pip install of the module
   libopenmpi-dev openmpi-bin
   clang-14 libclang-rt-14-dev   # scripts/fuzz.sh: libFuzzer
 )

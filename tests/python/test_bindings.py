@@ -604,3 +604,10 @@ def test_inject_and_score_match_the_cli(tmp_path):
     with pytest.raises(copterhealth.InputError, match="unknown sensor"):
         copterhealth.inject(path, tmp_path / "bad.ulg", ["lidar.noise:std=1,start=1"])
     assert not (tmp_path / "bad.ulg").exists()
+
+
+def test_the_pip_package_has_the_cmake_projects_version():
+    tomllib = pytest.importorskip("tomllib")  # Python 3.11
+    with open(ROOT / "pyproject.toml", "rb") as handle:
+        project = tomllib.load(handle)["project"]
+    assert project["version"] == copterhealth.__version__
