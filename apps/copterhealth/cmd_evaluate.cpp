@@ -11,6 +11,7 @@
 #include "copterhealth/evaluation/log_evaluation.hpp"
 #include "copterhealth/evaluation/recorded_steps.hpp"
 #include "copterhealth/io/flight_csv.hpp"
+#include "copterhealth/io/fieldtest_json.hpp"
 #include "copterhealth/io/flight_file.hpp"
 #include "copterhealth/io/log_flight_csv.hpp"
 #include "copterhealth/io/metrics_json.hpp"
@@ -30,6 +31,7 @@ struct EvaluateOptions {
   bool figures = true;
   bool scenario_given = false;
   std::string compass = "MAG";  // ArduPilot logs: which compass message
+  std::string labels;           // a log's fault labels (inject's OUT.labels.json), for the report
 };
 
 /// `evaluate --input FLIGHT.ulg` (or an ArduPilot FLIGHT.bin): the IMU-driven IMM on a real
@@ -41,6 +43,12 @@ int evaluate_log(const EvaluateOptions& options) {
   evaluation::LogEvaluationSettings settings;
   settings.imm = evaluation::log_estimator_options(options.estimator);
   for (const auto& assignment : options.sets) io::apply_log_setting(settings, assignment);
+  // The labels are read (and refused) before anything is written; the report shades their windows.
+  std::string labels_text;
+  if (!options.labels.empty()) {
+    io::read_labels(options.labels);
+    labels_text = io::read_text_file(options.labels);
+  }
 
   // The output directory first: a directory of its own, put in place of --out when complete.
   io::OutputDirectory output(options.out);
@@ -69,6 +77,11 @@ int evaluate_log(const EvaluateOptions& options) {
   document["input"] = std::filesystem::path(options.input).filename().string();
   document["estimator"] = options.estimator;
   io::write_json_file((out / "summary.json").string(), document);
+  if (!labels_text.empty()) {
+    io::AtomicOutputFile labels(out / "labels.json");
+    labels.stream() << labels_text;
+    labels.commit();
+  }
   std::string recognised;
   for (int verdict = 1; verdict < multicopter::kVerdictCount; ++verdict) {
     const auto& info = multicopter::verdict_info(verdict);
@@ -94,6 +107,7 @@ int evaluate_log(const EvaluateOptions& options) {
 
 /// `evaluate --input FLIGHT.csv`: an estimator of the paper's model on recorded steps.
 int evaluate_steps(const EvaluateOptions& options) {
+  if (!options.labels.empty()) throw InputError("", 0, "--labels", "fault labels go with a log (.ulg or .bin), not a CSV");
   const multicopter::Scenario scenario = io::load_scenario(options.scenario, overrides_of(options.sets));
   // Refuses an unknown estimator before the file is read.
   std::optional<evaluation::RecordedStepEstimator> estimator;
@@ -183,6 +197,9 @@ void add_evaluate_command(CLI::App& app, Action& action) {
   command->add_flag("!--no-figures", options->figures,
                     "Write CSV and JSON only (a ULog, or a CSV with truth columns, otherwise gets figures and report.html)");
   command->add_option("--compass", options->compass, "ArduPilot .bin input: MAG, MAG2 or MAG3")->capture_default_str();
+  command->add_option("--labels", options->labels,
+                      "Log input: the fault labels of an injected log (inject's OUT.labels.json), copied to "
+                      "OUT/labels.json and shaded in the report");
   command->add_option("--set", options->sets, "Scenario override KEY=VALUE, e.g. estimator.policy=drop (repeatable)");
   command->add_option("--out", options->out, "Output directory, or - to stream flight.csv rows to stdout")
       ->capture_default_str();

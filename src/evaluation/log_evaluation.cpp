@@ -297,17 +297,24 @@ double DriftMonitor::severity(const RecordedFlight::Gps& fix) {
   while (fix.t - window_.front().t > checks_->drift_window) window_.pop_front();
   const double span = fix.t - window_.front().t;
   if (span < 0.8 * checks_->drift_window) return multicopter::kNaN;
-  Vector3 drift = fix.position - window_.front().position;
-  for (std::size_t i = 1; i < window_.size(); ++i)  // trapezoids
-    drift -= 0.5 * (window_[i].velocity + window_[i - 1].velocity) * (window_[i].t - window_[i - 1].t);
-  // The limits: the autopilot's, or the receiver's own accuracy over the window when it claims
-  // less (a receiver is held to what it reports).
+  // The drift rate of the positions from their velocities' integral since window_[first],
+  // against the limits: the autopilot's, or the receiver's own accuracy over the window when it
+  // claims less (a receiver is held to what it reports). As a ratio to the limit, the larger axis.
   const double epv = std::isfinite(fix.epv) ? fix.epv : 0.0;
   const double horizontal_limit = std::max(checks_->drift_factor * requirements_->hdrift, fix.eph / span);
   const double vertical_limit = std::max(checks_->drift_factor * requirements_->vdrift, epv / span);
-  const double horizontal = drift.head<2>().norm() / span / horizontal_limit;
-  const double vertical = std::abs(drift[2]) / span / vertical_limit;
-  const double ratio = std::max(horizontal, vertical);
+  const auto ratio_since = [&](std::size_t first) {
+    const double time = fix.t - window_[first].t;
+    Vector3 drift = fix.position - window_[first].position;
+    for (std::size_t i = first + 1; i < window_.size(); ++i)  // trapezoids
+      drift -= 0.5 * (window_[i].velocity + window_[i - 1].velocity) * (window_[i].t - window_[i - 1].t);
+    return std::max(drift.head<2>().norm() / time / horizontal_limit, std::abs(drift[2]) / time / vertical_limit);
+  };
+  // A drift shows over the whole window and over its latter half: a disturbance that has ended
+  // (a burst of noise, a step) leaves the latter half half a window later, not a window later.
+  std::size_t half = 0;
+  while (half + 1 < window_.size() && fix.t - window_[half].t > 0.5 * span) ++half;
+  const double ratio = std::min(ratio_since(0), half + 1 < window_.size() ? ratio_since(half) : 0.0);
   return ratio > 1.0 ? severity_of(ratio) : multicopter::kNaN;
 }
 
@@ -494,14 +501,24 @@ LogReference::LogReference(const RecordedFlight& flight, const LogCalibration& c
       settings_(settings),
       setpoint_(flight.setpoint),
       autopilot_(flight.autopilot_position),
-      status_(flight.autopilot_status) {}
+      status_(flight.autopilot_status),
+      flight_mode_(flight.flight_mode),
+      armed_(flight.armed) {}
 
 void LogReference::advance(double t) {
   t_ = t;
   setpoint_.advance(t);
   autopilot_.advance(t);
   status_.advance(t);
+  flight_mode_.advance(t);
+  armed_.advance(t);
 }
+
+double LogReference::flight_mode() const {
+  return flight_mode_.latest() != nullptr ? flight_mode_.latest()->value : multicopter::kNaN;
+}
+
+double LogReference::armed() const { return armed_.latest() != nullptr ? armed_.latest()->value : multicopter::kNaN; }
 
 Vector3 LogReference::centre(std::string& sources) const {
   const auto* setpoint = settings_.health_set.centre == health::CentreSource::setpoint ? setpoint_.latest() : nullptr;
@@ -716,6 +733,8 @@ LogEvaluation evaluate_recorded_flight(const RecordedFlight& flight, const LogEv
     step.reference = reference.centre(step.reference_source);
     step.autopilot_position = reference.autopilot_position();
     step.autopilot_position_t = reference.autopilot_position_time();
+    step.flight_mode = reference.flight_mode();
+    step.armed = reference.armed();
     step.autopilot = reference.autopilot_status();
 
     EvaluatedStep evaluated;

@@ -42,6 +42,7 @@ std::vector<std::string> log_flight_columns() {
                                  "px4_position_t", "y_range_d"});
   for (const auto& group : evaluation::kTestRatioGroups)
     if (appended_group(group)) columns.push_back("test_ratio_" + std::string(group.name));
+  columns.insert(columns.end(), {"px4_nav_state", "px4_armed"});
   return columns;
 }
 
@@ -73,6 +74,8 @@ void write_log_flight_row(std::ostream& out, const LogStep& step) {
     if (appended_row(row)) (line << ',').value_or_empty(step.y[static_cast<std::size_t>(row)]);
   for (std::size_t g = 0; g < evaluation::kTestRatioGroups.size(); ++g)
     if (appended_group(evaluation::kTestRatioGroups[g])) (line << ',').value_or_empty(step.test_ratio[g]);
+  (line << ',').value_or_empty(step.flight_mode);
+  (line << ',').value_or_empty(step.armed);
   line << '\n';
 }
 

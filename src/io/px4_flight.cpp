@@ -341,6 +341,18 @@ RecordedFlight read_px4_flight(const ULog& log) {
     }
   }
 
+  // Flight mode and arming (the report's bands): vehicle_status nav_state and arming_state
+  // (2: armed, in every PX4 generation of these logs).
+  if (auto status = columns(log, "vehicle_status", {"nav_state", "arming_state"})) {
+    for (std::size_t i = 0; i < status->size(); ++i) {
+      if (status->timestamps[i] == 0) continue;
+      const double t = seconds(status->timestamps[i]);
+      flight.flight_mode.push_back({t, (*status)(0, i)});
+      flight.armed.push_back({t, (*status)(1, i) == 2.0 ? 1.0 : 0.0});
+    }
+    flight.notes.push_back("flight mode and arming: vehicle_status nav_state, arming_state");
+  }
+
   // Declination: the autopilot's EKF2_MAG_DECL [deg] when logged, else 0.
   if (auto armed = columns(log, "actuator_armed", {"lockdown", "manual_lockdown"})) {
     for (std::size_t i = 0; i < armed->size(); ++i)

@@ -235,9 +235,10 @@ TEST(LogEvaluation, AGpsJumpIsAGpsAnomalyAndItsTestRatioPassesTheGate) {
   faults.gps_offset = 15.0;
   const Evaluated run = evaluate(hover_flight(faults));
   EXPECT_GT(share_recognised(run, 2, 21.0, 30.0), 0.9);
-  // The jump back at 30 s is a drift of 3 m/s to the 5 s drift check until 35 s: healthy after.
-  EXPECT_GT(share_recognised(run, 2, 30.0, 35.0), 0.9);
-  EXPECT_GT(share_recognised(run, 1, 37.0, 40.0), 0.9);
+  // The jump back at 30 s is a drift of 3 m/s to the drift check for as long as it lies in the
+  // latter half of its 5 s window: GPS anomaly to about 32.5 s, healthy from a second later.
+  EXPECT_GT(share_recognised(run, 2, 30.0, 32.4), 0.9);
+  EXPECT_GT(share_recognised(run, 1, 33.5, 40.0), 0.9);
   EXPECT_GT(run.evaluation.summary.max_test_ratio[0], 1.0);  // gps_pos
   EXPECT_LT(run.evaluation.summary.max_test_ratio[3], 1.0);  // baro
 }
@@ -271,6 +272,34 @@ TEST(ReportMonitor, ReadingsThatStopOrRepeatAreReportedWithTheirSeverity) {
   monitor.reading(6.1, false);
   EXPECT_FALSE(monitor.stuck());
   EXPECT_FALSE(monitor.repeated());
+}
+
+TEST(DriftMonitor, ASteadyDriftFailsAndAJumpThatHasEndedLetsGoAfterHalfAWindow) {
+  // Fixes at 5 Hz standing still (velocity 0), eph 0.5 m: the limit is max(2 x 0.1, 0.5 / 5)
+  // = 0.2 m/s horizontally. Hand-derived cases.
+  const RecordedFlight::GpsRequirements required;
+  const ReceiverChecks checks;
+  const auto fix = [](double t, double north) {
+    return RecordedFlight::Gps{t, Vector3(north, 0, 0), Vector3::Zero(), true, 0.5, 0.8, 0.2};
+  };
+  // A steady drift of 0.5 m/s: 2.5 x the limit over the window and over its latter half.
+  DriftMonitor drifting(required, checks);
+  double severity = multicopter::kNaN;
+  for (int i = 0; i <= 30; ++i) severity = drifting.severity(fix(0.2 * i, 0.5 * 0.2 * i));
+  EXPECT_NEAR(severity, 1.0 + std::log(2.5), 1e-9);
+  // Positions 3 m off for 1 s (4-5 s), then back. The whole window alone fails while they are
+  // off and again at 9-10 s, when the window starts inside the jump (a lock-in a window after
+  // the fault); with its latter half the check fails only while they are off.
+  DriftMonitor jump(required, checks);
+  std::vector<std::pair<double, double>> failing;
+  for (int i = 0; i <= 60; ++i) {
+    const double t = 0.2 * i;
+    const double value = jump.severity(fix(t, t >= 4.0 && t < 5.0 ? 3.0 : 0.0));
+    if (!std::isnan(value)) failing.emplace_back(t, value);
+  }
+  ASSERT_FALSE(failing.empty());
+  EXPECT_GE(failing.front().first, 4.0);
+  EXPECT_LT(failing.back().first, 5.0);
 }
 
 TEST(ReceiverMonitor, EveryCheckFailsAboveItsLimitWithTheLargestRatio) {

@@ -105,7 +105,8 @@ TEST(LogFlightCsv, NewColumnsAreAppendedAfterTheFirstReleasesInTheirOrder) {
   ASSERT_GE(columns.size(), first.size());
   EXPECT_TRUE(std::equal(first.begin(), first.end(), columns.begin()));
   const std::vector<std::string> appended(columns.begin() + static_cast<std::ptrdiff_t>(first.size()), columns.end());
-  EXPECT_EQ(appended, (std::vector<std::string>{"px4_position_t", "y_range_d", "test_ratio_range"}));
+  EXPECT_EQ(appended, (std::vector<std::string>{"px4_position_t", "y_range_d", "test_ratio_range", "px4_nav_state",
+                                                "px4_armed"}));
 }
 
 TEST(Px4Flight, CleanMissionHasADownwardRangeFinderAndTheAutopilotsSettingsForIt) {
@@ -127,6 +128,15 @@ TEST(Px4Flight, CleanMissionHasADownwardRangeFinderAndTheAutopilotsSettingsForIt
   EXPECT_EQ(flight.range_finder.gate, 5.0);
   EXPECT_EQ(flight.range_finder.max_height, 35.0);
   EXPECT_NE(flight.range_finder.source.find("EKF2_RNG_SFE"), std::string::npos) << flight.range_finder.source;
+  // vehicle_status (36 samples): Mission (nav_state 3), Return (5) from 5098.65 s, disarmed at
+  // the end (read with the topic dump).
+  ASSERT_EQ(flight.flight_mode.size(), 36u);
+  EXPECT_EQ(flight.flight_mode.front().value, 3.0);
+  const auto rtl = std::find_if(flight.flight_mode.begin(), flight.flight_mode.end(), [](const auto& s) { return s.value == 5.0; });
+  ASSERT_NE(rtl, flight.flight_mode.end());
+  EXPECT_NEAR(rtl->t, 5098.65, 0.01);
+  EXPECT_EQ(flight.armed.front().value, 1.0);
+  EXPECT_EQ(flight.armed.back().value, 0.0);
   // The octocopter logs none.
   REQUIRE_FLIGHTLOG(octo, "px4_cubeorange_octo_flight_kill.ulg");
   const auto other = io::read_px4_flight(io::read_ulog(octo));
@@ -145,6 +155,25 @@ TEST(Px4Flight, OctocopterUsesTheVehicleTopicsOfPx4_1_14) {
   bool any_nan = false;
   for (const auto& s : flight.setpoint) any_nan |= std::isnan(s.value[0]);
   EXPECT_TRUE(any_nan);
+}
+
+TEST(EvaluateUlog, AnInjectedLogsLabelsGoWithItsOutputAndBadOnesAreRefusedFirst) {
+  REQUIRE_FLIGHTLOG(path, "px4_fmuv3_quad_mission_rtl.ulg");
+  testing::TemporaryDirectory dir;
+  ASSERT_EQ(testing::run_cli("inject --input '" + path + "' --fault gps.noise:std=5,start=15,duration=5 --out '" +
+                             dir.file("faulty.ulg") + "'")
+                .exit_code,
+            0);
+  const auto result = testing::run_cli("evaluate --input '" + dir.file("faulty.ulg") + "' --labels '" +
+                                       dir.file("faulty.labels.json") + "' --no-figures --out '" + dir.file("out") + "'");
+  ASSERT_EQ(result.exit_code, 0) << result.output;
+  EXPECT_EQ(testing::read_file(dir.file("out/labels.json")), testing::read_file(dir.file("faulty.labels.json")));
+  testing::write_file(dir.file("bad.json"), "{\"faults\": 3}");
+  const auto bad = testing::run_cli("evaluate --input '" + dir.file("faulty.ulg") + "' --labels '" + dir.file("bad.json") +
+                                    "' --no-figures --out '" + dir.file("bad-out") + "'");
+  EXPECT_EQ(bad.exit_code, 2) << bad.output;
+  EXPECT_NE(bad.output.find("bad.json"), std::string::npos) << bad.output;
+  EXPECT_FALSE(std::filesystem::exists(dir.file("bad-out")));
 }
 
 TEST(Px4Flight, BenchLogsWithoutGpsAreRefusedNamingTheMissingTopics) {

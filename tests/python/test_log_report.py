@@ -61,6 +61,37 @@ def test_figures_and_page_are_written(tmp_path):
     assert "vehicle_gps_position" in page
 
 
+def test_an_old_flight_csv_without_mode_columns_still_gets_every_figure(tmp_path):
+    write_flight(tmp_path)  # COLUMNS: the first release's, no px4_nav_state
+    result = subprocess.run([sys.executable, str(SCRIPT), str(tmp_path), "--dpi", "40"], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    assert (tmp_path / "figures" / "verdicts.png").stat().st_size > 1000
+    page = (tmp_path / "report.html").read_text()
+    assert "What H means on this log" in page and "eps = 2.0 m" in page
+    assert "Injected faults" not in page
+
+
+def test_labels_are_listed_and_the_page_has_the_case_study_style(tmp_path):
+    write_flight(tmp_path)
+    labels = {"faults": [{"sensor": "gps", "spec": "gps.noise:std=5,start=1,duration=0.5", "expected_mode": 2,
+                          "start_boot_s": 101.0, "end_boot_s": 101.5}]}
+    (tmp_path / "labels.json").write_text(json.dumps(labels))
+    result = subprocess.run([sys.executable, str(SCRIPT), str(tmp_path), "--dpi", "40"], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    page = (tmp_path / "report.html").read_text()
+    assert "Injected faults" in page and "gps.noise:std=5" in page and "101.00" in page
+    sys.path.insert(0, str(SCRIPT.parent))
+    import make_report
+    assert make_report.CSS.strip()[:40] in page
+
+
+def test_runs_of_equal_values():
+    sys.path.insert(0, str(SCRIPT.parent))
+    import log_report
+    nan = float("nan")
+    assert log_report.runs([0, 1, 2, 3, 4], [3, 3, 5, nan, 5]) == [(0, 2, 3), (2, 3, 5), (4, 4, 5)]
+
+
 def test_missing_input_exits_2(tmp_path):
     result = subprocess.run([sys.executable, str(SCRIPT), str(tmp_path)], capture_output=True, text=True)
     assert result.returncode == 2

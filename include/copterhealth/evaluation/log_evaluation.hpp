@@ -131,7 +131,9 @@ struct ReceiverChecks {
   /// standing still; in flight we allow twice as much (the shared clean logs reach 0.12 m/s
   /// horizontally and 0.26 m/s vertically over 5 s). Only fixes with a reported eph are checked:
   /// the ArduPilot log's receiver, which reports none, drifts from its ground speed and course by
-  /// 0.10 m/s (median) to 0.45 m/s (95th percentile).
+  /// 0.10 m/s (median) to 0.45 m/s (95th percentile). The drift must show over the whole
+  /// window and over its latter half (the same limits): a burst of noise or a step that has
+  /// ended then lets go of the check half a window after it, not a whole window.
   double drift_window = 5.0;  // [s]
   double drift_factor = 2.0;
 };
@@ -462,6 +464,9 @@ class LogReference {
   Vector3 autopilot_position() const;
   double autopilot_position_time() const;
   RecordedFlight::AutopilotStatus autopilot_status() const;
+  /// The autopilot's latest flight mode number and armed state (NaN before any).
+  double flight_mode() const;
+  double armed() const;
 
  private:
   const LogCalibration& calibration_;
@@ -470,6 +475,7 @@ class LogReference {
   SeriesCursor<RecordedFlight::Triple> setpoint_;
   SeriesCursor<RecordedFlight::Triple> autopilot_;
   SeriesCursor<RecordedFlight::AutopilotStatus> status_;
+  SeriesCursor<RecordedFlight::Scalar> flight_mode_, armed_;
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -540,6 +546,7 @@ struct LogStep {
   RecordedFlight::AutopilotStatus autopilot;  // the latest logged values (NaN before any)
   Vector3 autopilot_position = Vector3::Constant(multicopter::kNaN);
   double autopilot_position_t = multicopter::kNaN;  // the log time of that sample
+  double flight_mode = multicopter::kNaN, armed = multicopter::kNaN;  // the autopilot's, latest
 };
 
 struct LogSummary {

@@ -93,6 +93,10 @@ struct RecordedFlight {
   std::vector<Triple> setpoint;          // position setpoints in the same NED frame; NaN per axis
   std::vector<Triple> autopilot_position;  // the autopilot's position estimate, same frame
   std::vector<AutopilotStatus> autopilot_status;
+  /// The autopilot's flight mode (PX4 vehicle_status.nav_state, its number) and whether it is
+  /// armed (1) or not (0); empty when not logged.
+  std::vector<Scalar> flight_mode;
+  std::vector<Scalar> armed;
   /// 1 while the autopilot holds the motors killed (PX4 actuator_armed lockdown or
   /// manual_lockdown: the kill switch, flight termination), else 0; empty when not logged.
   std::vector<Scalar> motors_killed;
@@ -114,6 +118,8 @@ struct RecordedFlight {
     multicopter::sort_by_time(setpoint);
     multicopter::sort_by_time(autopilot_position);
     multicopter::sort_by_time(autopilot_status);
+    multicopter::sort_by_time(flight_mode);
+    multicopter::sort_by_time(armed);
     multicopter::sort_by_time(motors_killed);
   }
 
