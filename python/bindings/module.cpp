@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <filesystem>
 #include <optional>
 #include <string>
 #include <vector>
@@ -278,20 +279,30 @@ py::dict evaluate_log(const std::string& path, const std::string& compass, const
   evaluation::LogEvaluationSettings settings;
   settings.imm = evaluation::log_estimator_options(estimator_name);
   for (const auto& setting : overrides) io::apply_log_setting(settings, setting.key, setting.value);
-  std::vector<double> t, x_est, mu, H, H_threshold;
+  std::vector<double> t, x_est, mu, H, H_threshold, position_std, pM, y, test_ratio, px4_position;
   std::vector<std::int64_t> mode_id;
+  py::list pM_source;
+  std::vector<std::string> sources;
+  evaluation::LogEvaluation evaluation;
   {
     py::gil_scoped_release release;
     const io::OpenedFlight opened = io::open_recorded_flight(path, {compass});
-    evaluation::evaluate_recorded_flight(opened.log(), settings, [&](const evaluation::LogStep& step) {
+    evaluation = evaluation::evaluate_recorded_flight(opened.log(), settings, [&](const evaluation::LogStep& step) {
       t.push_back(step.t);
       x_est.insert(x_est.end(), step.mean.data(), step.mean.data() + step.mean.size());
       mu.insert(mu.end(), step.mu.begin(), step.mu.end());
       mode_id.push_back(step.mode_id);
       H.push_back(step.H);
       H_threshold.push_back(step.H_threshold);
+      position_std.insert(position_std.end(), step.position_std.data(), step.position_std.data() + 3);
+      pM.insert(pM.end(), step.reference.data(), step.reference.data() + 3);
+      sources.push_back(step.reference_source);
+      y.insert(y.end(), step.y.begin(), step.y.end());
+      test_ratio.insert(test_ratio.end(), step.test_ratio.begin(), step.test_ratio.end());
+      px4_position.insert(px4_position.end(), step.autopilot_position.data(), step.autopilot_position.data() + 3);
     });
   }
+  for (const auto& source : sources) pM_source.append(source);
   py::dict out;
   out["t"] = vector_array(t);
   out["x_est"] = matrix_array(x_est, static_cast<std::size_t>(multicopter::ImuModel::kStateDim));
@@ -299,6 +310,20 @@ py::dict evaluate_log(const std::string& path, const std::string& compass, const
   out["mode_id"] = vector_array(mode_id);
   out["H"] = vector_array(H);
   out["H_threshold"] = vector_array(H_threshold);
+  // What else flight.csv and summary.json of the CLI hold (docs/formats.md).
+  out["position_std"] = matrix_array(position_std, 3);
+  out["pM"] = matrix_array(pM, 3);
+  out["pM_source"] = pM_source;
+  out["y"] = matrix_array(y, static_cast<std::size_t>(multicopter::imu::kMeasurementDim));
+  out["test_ratio"] = matrix_array(test_ratio, evaluation::kTestRatioGroups.size());
+  py::list ratio_names;
+  for (const auto& group : evaluation::kTestRatioGroups) ratio_names.append(std::string(group.name));
+  out["test_ratio_names"] = ratio_names;
+  out["px4_position"] = matrix_array(px4_position, 3);
+  nlohmann::json summary = io::to_json(evaluation.summary, settings);
+  summary["input"] = std::filesystem::path(path).filename().string();
+  summary["estimator"] = estimator_name;
+  out["summary"] = py::module_::import("json").attr("loads")(summary.dump());
   return out;
 }
 
@@ -519,6 +544,55 @@ py::dict read_ulog(const py::object& path_in) {
   return out;
 }
 
+/// A ULog value as a Python object: a number (int or float as logged), text, or the value's
+/// text for arrays and nested types (ULogValue::text).
+py::object ulog_value(const io::ULogValue& value) {
+  if (const auto* i = std::get_if<std::int64_t>(&value.value)) return py::int_(*i);
+  if (const auto* u = std::get_if<std::uint64_t>(&value.value)) return py::int_(*u);
+  if (const auto* d = std::get_if<double>(&value.value)) return py::float_(*d);
+  if (const auto* text = std::get_if<std::string>(&value.value)) return py::str(*text);
+  return py::str(value.text());
+}
+
+py::dict read_ulog_info(const py::object& path_in) {
+  const std::string path = path_text(path_in);
+  std::optional<io::ULog> log;
+  {
+    py::gil_scoped_release release;
+    log.emplace(io::ULog::read(path));
+  }
+  py::dict info, parameters, multi_info;
+  for (const auto& [key, value] : log->info()) info[py::str(key)] = ulog_value(value);
+  for (const auto& [key, values] : log->multi_info()) {
+    py::list parts;
+    for (const auto& part : values) {
+      py::list pieces;
+      for (const auto& piece : part) pieces.append(ulog_value(piece));
+      parts.append(pieces);
+    }
+    multi_info[py::str(key)] = parts;
+  }
+  for (const auto& [key, value] : log->parameters()) parameters[py::str(key)] = ulog_value(value);
+  py::list changed, defaults, messages, dropouts;
+  for (const auto& change : log->changed_parameters())
+    changed.append(py::make_tuple(change.timestamp_us, change.name, ulog_value(change.value)));
+  for (const auto& entry : log->default_parameters())
+    defaults.append(py::make_tuple(entry.default_types, entry.name, ulog_value(entry.value)));
+  for (const auto& message : log->logged_messages())
+    messages.append(py::make_tuple(message.timestamp_us, std::string(io::ulog_level_name(message.level)), message.text,
+                                   message.tag ? py::object(py::int_(*message.tag)) : py::object(py::none())));
+  for (const auto& dropout : log->dropouts()) dropouts.append(py::make_tuple(dropout.timestamp_us, dropout.duration_ms));
+  py::dict out;
+  out["info"] = info;
+  out["multi_info"] = multi_info;
+  out["parameters"] = parameters;
+  out["changed_parameters"] = changed;
+  out["default_parameters"] = defaults;
+  out["messages"] = messages;
+  out["dropouts"] = dropouts;
+  return out;
+}
+
 /// A JSON value as Python objects (dict, list, float, ...).
 py::object to_python(const nlohmann::ordered_json& value) {
   return py::module_::import("json").attr("loads")(value.dump());
@@ -719,7 +793,9 @@ settings of `evaluate --set` (docs/real-flights.md), e.g. {"health.eps": 5}; x_e
 log model's states (position, velocity, Euler angles, accelerometer bias).
 Returns a dict: t (N,), x_est (N,12), mu (N,4; NaN for an estimator without health statuses),
 mode_id (N,; 0 none recognised, 1..4, -1 for an estimator without health statuses), H (N,),
-H_threshold (N,).)");
+H_threshold (N,). A real log adds what the CLI's flight.csv and summary.json hold: position_std
+(N,3), pM (N,3) and pM_source (N strings), y (N,14; the model's readings, NaN: none),
+test_ratio (N,8) with test_ratio_names, px4_position (N,3), and summary (summary.json's dict).)");
 
   m.def("health_degree", &health_degree, py::arg("weights"), py::arg("means"), py::arg("covs"), py::arg("center"),
         py::arg("eps"), py::arg("region") = "ball",
@@ -733,6 +809,14 @@ center (3,). Validated like mixture.json (messages name components[j].cov etc.).
 sample and the flattened fields of the topic (timestamp in microseconds first, as logged). A
 topic's instance n > 0 is keyed "topic[n]". Topics whose format cannot be decoded are left out.
 Integer fields wider than 53 bits other than the timestamp are exact only up to 2**53.)");
+
+  m.def("read_ulog_info", &read_ulog_info, py::arg("path"),
+        R"(What a PX4 ULog says besides its topics, as `copterhealth ulog info` reads it: a dict with
+"info" and "parameters" (name -> value: int, float or text as logged), "multi_info" (name ->
+list of the parts of each multi-message), "changed_parameters" (in-flight changes:
+(timestamp_us, name, value)), "default_parameters" ((default_types, name, value)), "messages"
+(the console log: (timestamp_us, level name, text, tag or None)) and "dropouts"
+((timestamp_us, duration_ms)).)");
 
   m.def("inject", &inject, py::arg("input"), py::arg("out"), py::arg("faults") = std::vector<std::string>{},
         py::arg("seed") = 1,

@@ -480,6 +480,21 @@ def test_evaluate_of_a_real_ulog_matches_the_cli(tmp_path):
         np.testing.assert_allclose(result["mu"][:, j], cli["mu_%d" % (j + 1)], rtol=1e-9, atol=1e-12)
     np.testing.assert_array_equal(result["mode_id"], cli["mode_id"])
     np.testing.assert_allclose(result["H"], cli["H"], rtol=1e-9, atol=1e-12)
+    # The rest of flight.csv and summary.json.
+    for axis, name in enumerate("xyz"):
+        np.testing.assert_allclose(result["pM"][:, axis], cli["pM_" + name], rtol=1e-12)
+        np.testing.assert_allclose(result["position_std"][:, axis], cli["std_p" + name], rtol=1e-9)
+        np.testing.assert_allclose(result["px4_position"][:, axis], cli["px4_" + name], rtol=1e-12)
+    assert list(result["pM_source"]) == list(cli["pM_source"])
+    for k, name in enumerate(result["test_ratio_names"]):
+        np.testing.assert_allclose(result["test_ratio"][:, k], cli["test_ratio_" + name], rtol=1e-9, atol=1e-15)
+    y_columns = ["y_gps_n", "y_gps_e", "y_gps_d", "y_gps_vn", "y_gps_ve", "y_gps_vd", "y_baro_d", "y_heading",
+                 "y_range_d", "y_mag_strength", "y_gps_accuracy", "y_gps_report", "y_baro_report", "y_mag_report"]
+    for k, name in enumerate(y_columns):
+        np.testing.assert_allclose(result["y"][:, k], cli[name], rtol=1e-12, err_msg=name)
+    summary = json.loads((tmp_path / "eval" / "summary.json").read_text())
+    for key in ("steps", "time_fraction_recognised", "mean_H", "notes", "settings", "input", "estimator"):
+        assert result["summary"][key] == summary[key], key
 
 
 @pytest.mark.skipif(not (SHARED_LOGS / "ardupilot_copter_log171_compass_ekf_crash.bin").exists(),
@@ -611,3 +626,29 @@ def test_the_pip_package_has_the_cmake_projects_version():
     with open(ROOT / "pyproject.toml", "rb") as handle:
         project = tomllib.load(handle)["project"]
     assert project["version"] == copterhealth.__version__
+
+
+@pytest.mark.skipif(not (SHARED_LOGS / "px4_auavx21_bench_fmtv0.ulg").exists(),
+                    reason="shared flight logs not beside the source tree")
+def test_read_ulog_info_agrees_with_pyulog():
+    # The shared logs' pyulog outputs (ulog_info, ulog_messages) are the independent reference.
+    stem = SHARED_LOGS / "px4_auavx21_bench_fmtv0"
+    meta = copterhealth.read_ulog_info(str(stem) + ".ulg")
+    lines = (SHARED_LOGS / "px4_auavx21_bench_fmtv0.pyulog_info.txt").read_text().splitlines()
+    start = lines.index("Info Messages:") + 1
+    expected = {}
+    for line in lines[start:]:
+        if not line.startswith(" "):
+            break
+        key, _, value = line.strip().partition(": ")
+        expected[key] = value
+    assert {k: str(v) for k, v in meta["info"].items() if k in expected} == expected
+    assert set(expected) <= set(meta["info"])
+    assert len(meta["dropouts"]) == 4  # "Dropouts: count: 4"
+    assert sum(d for _, d in meta["dropouts"]) in range(95, 125)  # "total duration: 0.1 s"
+    def hms(us):
+        s = us // 1000000
+        return "%d:%02d:%02d" % (s // 3600, s // 60 % 60, s % 60)
+    ours = ["%s %s: %s" % (hms(t), level, text) for t, level, text, tag in meta["messages"] if tag is None]
+    assert ours == (SHARED_LOGS / "px4_auavx21_bench_fmtv0.pyulog_messages.txt").read_text().splitlines()
+    assert isinstance(meta["parameters"], dict) and meta["parameters"]
