@@ -28,6 +28,7 @@
 #include "copterhealth/hybrid/linear_model.hpp"
 #include "copterhealth/io/fieldtest_json.hpp"
 #include "copterhealth/io/linear_model_json.hpp"
+#include "copterhealth/io/dataflash.hpp"
 #include "copterhealth/io/flight_file.hpp"
 #include "copterhealth/io/log_flight_csv.hpp"
 #include "copterhealth/io/mixture_json.hpp"
@@ -544,6 +545,36 @@ py::dict read_ulog(const py::object& path_in) {
   return out;
 }
 
+py::dict read_dataflash(const py::object& path_in) {
+  const std::string path = path_text(path_in);
+  std::optional<io::DataFlashLog> log;
+  {
+    py::gil_scoped_release release;
+    log.emplace(io::DataFlashLog::read(path));
+  }
+  py::module_ numpy = py::module_::import("numpy");
+  py::dict out;
+  for (const auto& [name, format] : log->formats()) {
+    if (log->count(name) == 0) continue;
+    // The numeric columns as float64 (scaled as DataFlashLog::column says); text columns left out.
+    py::list descr;
+    std::vector<std::pair<std::string, std::vector<double>>> columns;
+    for (const auto& column : format.columns) {
+      auto values = log->column(name, column);
+      if (!values) continue;
+      descr.append(py::make_tuple(column, "f8"));
+      columns.emplace_back(column, std::move(*values));
+    }
+    py::object array = numpy.attr("zeros")(log->count(name), numpy.attr("dtype")(descr));
+    for (const auto& [column, values] : columns) array.attr("__setitem__")(column, vector_array(values));
+    out[py::str(name)] = array;
+  }
+  py::dict parameters;
+  for (const auto& [key, value] : log->parameters()) parameters[py::str(key)] = value;
+  out["PARM"] = parameters;
+  return out;
+}
+
 /// A ULog value as a Python object: a number (int or float as logged), text, or the value's
 /// text for arrays and nested types (ULogValue::text).
 py::object ulog_value(const io::ULogValue& value) {
@@ -809,6 +840,12 @@ center (3,). Validated like mixture.json (messages name components[j].cov etc.).
 sample and the flattened fields of the topic (timestamp in microseconds first, as logged). A
 topic's instance n > 0 is keyed "topic[n]". Topics whose format cannot be decoded are left out.
 Integer fields wider than 53 bits other than the timestamp are exact only up to 2**53.)");
+
+  m.def("read_dataflash", &read_dataflash, py::arg("path"),
+        R"(Read an ArduPilot DataFlash (.bin) log: a dict from message name to a NumPy structured array
+with one record per message and its numeric columns as float64 (scaled as the format says:
+centi-units and 1e-7 degrees to units; text columns left out), and "PARM": the parameters as a
+dict (the last value of a name).)");
 
   m.def("read_ulog_info", &read_ulog_info, py::arg("path"),
         R"(What a PX4 ULog says besides its topics, as `copterhealth ulog info` reads it: a dict with

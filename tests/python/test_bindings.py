@@ -652,3 +652,23 @@ def test_read_ulog_info_agrees_with_pyulog():
     ours = ["%s %s: %s" % (hms(t), level, text) for t, level, text, tag in meta["messages"] if tag is None]
     assert ours == (SHARED_LOGS / "px4_auavx21_bench_fmtv0.pyulog_messages.txt").read_text().splitlines()
     assert isinstance(meta["parameters"], dict) and meta["parameters"]
+
+
+@pytest.mark.skipif(not (SHARED_LOGS / "ardupilot_copter_log171_compass_ekf_crash.bin").exists(),
+                    reason="shared flight logs not beside the source tree")
+def test_read_dataflash_counts_every_message_as_topics_md_does():
+    # TOPICS.md's table for the log (its own reader) is the reference: samples and first time.
+    logs = copterhealth.read_dataflash(SHARED_LOGS / "ardupilot_copter_log171_compass_ekf_crash.bin")
+    text = (SHARED_LOGS / "TOPICS.md").read_text().split("## ardupilot_copter_log171_compass_ekf_crash.bin")[1]
+    rows = [line.split("|")[1:-1] for line in text.splitlines() if line.startswith("| ") and "---" not in line]
+    checked = 0
+    for name, samples, first, *_rest in (r for r in rows if r[0].strip() != "message"):
+        name = name.strip()
+        if name in ("MSG", "PARM", "FMT"):  # text, the parameters, the formats
+            continue
+        assert len(logs[name]) == int(samples), name
+        if first.strip():
+            assert logs[name]["TimeMS"][0] / 1000.0 == pytest.approx(float(first), abs=1e-3), name
+        checked += 1
+    assert checked > 25
+    assert logs["PARM"]["COMPASS_DEC"] == 0.0  # "Declination: COMPASS_DEC (0 in this log)"
