@@ -511,23 +511,25 @@ const char* numpy_format(io::ULogType type) {
   return "<f8";
 }
 
+/// A log file read with the GIL released (other Python threads run meanwhile).
+template <class Log>
+Log read_without_gil(const std::string& path) {
+  py::gil_scoped_release release;
+  return Log::read(path);
+}
+
 py::dict read_ulog(const py::object& path_in) {
-  const std::string path = path_text(path_in);
-  std::optional<io::ULog> log;
-  {
-    py::gil_scoped_release release;
-    log.emplace(io::ULog::read(path));
-  }
+  const auto log = read_without_gil<io::ULog>(path_text(path_in));
   py::module_ numpy = py::module_::import("numpy");
   py::dict out;
-  for (const auto& listed : log->subscriptions()) {
+  for (const auto& listed : log.subscriptions()) {
     // A topic and instance subscribed twice keeps the last subscription's data (ULog::subscription).
-    const io::ULogSubscription* subscription = log->subscription(listed.topic, listed.instance);
+    const io::ULogSubscription* subscription = log.subscription(listed.topic, listed.instance);
     if (subscription != &listed || !subscription->problem.empty()) continue;
     const std::string key =
         listed.instance == 0 ? listed.topic : listed.topic + "[" + std::to_string(listed.instance) + "]";
-    const auto fields = log->flattened_fields(listed.topic, listed.instance);
-    const auto* timestamps = log->timestamps(listed.topic, listed.instance);
+    const auto fields = log.flattened_fields(listed.topic, listed.instance);
+    const auto* timestamps = log.timestamps(listed.topic, listed.instance);
     const std::size_t samples = timestamps != nullptr ? timestamps->size() : 0;
     py::list descr;
     for (const auto& field : fields) descr.append(py::make_tuple(field.name, numpy_format(field.type)));
@@ -537,7 +539,7 @@ py::dict read_ulog(const py::object& path_in) {
         array.attr("__setitem__")(field.name, vector_array(*timestamps));  // exact, not through double
         continue;
       }
-      const auto series = log->series(listed.topic, listed.instance, field.name);
+      const auto series = log.series(listed.topic, listed.instance, field.name);
       if (series) array.attr("__setitem__")(field.name, vector_array(series->values));
     }
     out[py::str(key)] = array;
@@ -546,31 +548,26 @@ py::dict read_ulog(const py::object& path_in) {
 }
 
 py::dict read_dataflash(const py::object& path_in) {
-  const std::string path = path_text(path_in);
-  std::optional<io::DataFlashLog> log;
-  {
-    py::gil_scoped_release release;
-    log.emplace(io::DataFlashLog::read(path));
-  }
+  const auto log = read_without_gil<io::DataFlashLog>(path_text(path_in));
   py::module_ numpy = py::module_::import("numpy");
   py::dict out;
-  for (const auto& [name, format] : log->formats()) {
-    if (log->count(name) == 0) continue;
+  for (const auto& [name, format] : log.formats()) {
+    if (log.count(name) == 0) continue;
     // The numeric columns as float64 (scaled as DataFlashLog::column says); text columns left out.
     py::list descr;
     std::vector<std::pair<std::string, std::vector<double>>> columns;
     for (const auto& column : format.columns) {
-      auto values = log->column(name, column);
+      auto values = log.column(name, column);
       if (!values) continue;
       descr.append(py::make_tuple(column, "f8"));
       columns.emplace_back(column, std::move(*values));
     }
-    py::object array = numpy.attr("zeros")(log->count(name), numpy.attr("dtype")(descr));
+    py::object array = numpy.attr("zeros")(log.count(name), numpy.attr("dtype")(descr));
     for (const auto& [column, values] : columns) array.attr("__setitem__")(column, vector_array(values));
     out[py::str(name)] = array;
   }
   py::dict parameters;
-  for (const auto& [key, value] : log->parameters()) parameters[py::str(key)] = value;
+  for (const auto& [key, value] : log.parameters()) parameters[py::str(key)] = value;
   out["PARM"] = parameters;
   return out;
 }
@@ -586,15 +583,10 @@ py::object ulog_value(const io::ULogValue& value) {
 }
 
 py::dict read_ulog_info(const py::object& path_in) {
-  const std::string path = path_text(path_in);
-  std::optional<io::ULog> log;
-  {
-    py::gil_scoped_release release;
-    log.emplace(io::ULog::read(path));
-  }
+  const auto log = read_without_gil<io::ULog>(path_text(path_in));
   py::dict info, parameters, multi_info;
-  for (const auto& [key, value] : log->info()) info[py::str(key)] = ulog_value(value);
-  for (const auto& [key, values] : log->multi_info()) {
+  for (const auto& [key, value] : log.info()) info[py::str(key)] = ulog_value(value);
+  for (const auto& [key, values] : log.multi_info()) {
     py::list parts;
     for (const auto& part : values) {
       py::list pieces;
@@ -603,16 +595,16 @@ py::dict read_ulog_info(const py::object& path_in) {
     }
     multi_info[py::str(key)] = parts;
   }
-  for (const auto& [key, value] : log->parameters()) parameters[py::str(key)] = ulog_value(value);
+  for (const auto& [key, value] : log.parameters()) parameters[py::str(key)] = ulog_value(value);
   py::list changed, defaults, messages, dropouts;
-  for (const auto& change : log->changed_parameters())
+  for (const auto& change : log.changed_parameters())
     changed.append(py::make_tuple(change.timestamp_us, change.name, ulog_value(change.value)));
-  for (const auto& entry : log->default_parameters())
+  for (const auto& entry : log.default_parameters())
     defaults.append(py::make_tuple(entry.default_types, entry.name, ulog_value(entry.value)));
-  for (const auto& message : log->logged_messages())
+  for (const auto& message : log.logged_messages())
     messages.append(py::make_tuple(message.timestamp_us, std::string(io::ulog_level_name(message.level)), message.text,
                                    message.tag ? py::object(py::int_(*message.tag)) : py::object(py::none())));
-  for (const auto& dropout : log->dropouts()) dropouts.append(py::make_tuple(dropout.timestamp_us, dropout.duration_ms));
+  for (const auto& dropout : log.dropouts()) dropouts.append(py::make_tuple(dropout.timestamp_us, dropout.duration_ms));
   py::dict out;
   out["info"] = info;
   out["multi_info"] = multi_info;
