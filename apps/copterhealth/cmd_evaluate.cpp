@@ -107,7 +107,8 @@ int evaluate_log(const EvaluateOptions& options) {
 
 /// `evaluate --input FLIGHT.csv`: an estimator of the paper's model on recorded steps.
 int evaluate_steps(const EvaluateOptions& options) {
-  if (!options.labels.empty()) throw InputError("", 0, "--labels", "fault labels go with a log (.ulg or .bin), not a CSV");
+  if (!options.labels.empty())
+    throw InputError("", 0, "--labels", "fault labels go with a log (.ulg or .bin), not a CSV");
   const multicopter::Scenario scenario = io::load_scenario(options.scenario, overrides_of(options.sets));
   // Refuses an unknown estimator before the file is read.
   std::optional<evaluation::RecordedStepEstimator> estimator;
@@ -195,7 +196,8 @@ void add_evaluate_command(CLI::App& app, Action& action) {
                       "Scenario whose vehicle, noises and estimator settings the model uses (CSV input)")
       ->capture_default_str();
   command->add_flag("!--no-figures", options->figures,
-                    "Write CSV and JSON only (a ULog, or a CSV with truth columns, otherwise gets figures and report.html)");
+                    "Write CSV and JSON only (a ULog, or a CSV with truth columns, otherwise gets figures "
+                    "and report.html)");
   command->add_option("--compass", options->compass, "ArduPilot .bin input: MAG, MAG2 or MAG3")->capture_default_str();
   command->add_option("--labels", options->labels,
                       "Log input: the fault labels of an injected log (inject's OUT.labels.json), copied to "

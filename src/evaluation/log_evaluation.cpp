@@ -178,8 +178,8 @@ LogCalibration calibrate(const RecordedFlight& flight, const LogEvaluationSettin
                             std::pair{logged.gate, &calibration.gates.range},
                             std::pair{logged.max_height, &calibration.range_aid.max_height}})
       if (std::isfinite(from)) *to = from;
-    calibration.notes.push_back("range finder: a height aid (" +
-                                (logged.source.empty() ? std::string("without the log's parameters") : logged.source) + ")");
+    const std::string source = logged.source.empty() ? std::string("without the log's parameters") : logged.source;
+    calibration.notes.push_back("range finder: a height aid (" + source + ")");
   }
   calibration.notes.push_back(whole_log ? "calibration: whole log (not causal)"
                                         : "calibration: leading (causal), input noises forgetting over " +
@@ -593,7 +593,8 @@ bool LogFilter::evidence_holds(int status, double t) const {
 void LogFilter::place_range_reading(double t, double prior_down) {
   double& y = y_[kRangeD];
   if (std::isnan(y)) return;
-  const bool rejected_long = !std::isnan(range_rejected_since_) && t - range_rejected_since_ >= calibration_.range_aid.reset_time;
+  const bool rejected_long =
+      !std::isnan(range_rejected_since_) && t - range_rejected_since_ >= calibration_.range_aid.reset_time;
   if (std::isnan(terrain_down_) || rejected_long) {
     terrain_down_ = prior_down - y;
     range_rejected_since_ = multicopter::kNaN;

@@ -142,8 +142,8 @@ void read_range_finder(const ULog& log, RecordedFlight& flight) {
     if (quality && quality->size() != range->size()) quality.reset();
     for (std::size_t i = 0; i < range->size(); ++i) {
       const double d = (*range)(0, i);
-      if (range->timestamps[i] == 0 || (*range)(3, i) != kDownwardFacing || !(d >= (*range)(1, i) && d <= (*range)(2, i)))
-        continue;
+      const bool valid = d >= (*range)(1, i) && d <= (*range)(2, i);
+      if (range->timestamps[i] == 0 || (*range)(3, i) != kDownwardFacing || !valid) continue;
       if (quality && (*quality)(0, i) == 0.0) continue;
       flight.range_down.push_back({seconds(range->timestamps[i]), d});
     }

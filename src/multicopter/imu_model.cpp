@@ -193,8 +193,8 @@ auto ImuModel::nominal_std() const -> Measurement {
   const auto& s = settings_;
   Measurement std_dev;
   std_dev << s.gps_horizontal_std, s.gps_horizontal_std, s.gps_vertical_std, s.gps_velocity_std, s.gps_velocity_std,
-      s.gps_velocity_std, s.baro_std, s.heading_std, s.range_noise, s.mag_strength_std, s.gps_accuracy_log_std, s.report_std,
-      s.report_std, s.report_std;
+      s.gps_velocity_std, s.baro_std, s.heading_std, s.range_noise, s.mag_strength_std, s.gps_accuracy_log_std,
+      s.report_std, s.report_std, s.report_std;
   return std_dev;
 }
 
