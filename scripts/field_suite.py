@@ -39,6 +39,8 @@ FAULTS = [
     ("gps-noise-2m", "gps.noise:std=2"),
     ("gps-noise-5m", "gps.noise:std=5"),
     ("gps-noise-15m", "gps.noise:std=15"),
+    ("gps-drift-0.05", "gps.drift:rate=0.05"),
+    ("gps-drift-0.1", "gps.drift:rate=0.1"),
     ("gps-drift-0.2", "gps.drift:rate=0.2"),
     ("gps-drift-1", "gps.drift:rate=1"),
     ("gps-step-10m", "gps.drift:offset=10"),
@@ -49,7 +51,9 @@ FAULTS = [
     ("gps-jamming", "gps.jamming:std=3"),
     ("baro-noise-0.5m", "baro.noise:std=0.5"),
     ("baro-noise-3m", "baro.noise:std=3"),
+    ("baro-drift-0.02", "baro.drift:rate=0.02"),
     ("baro-drift-0.05", "baro.drift:rate=0.05"),
+    ("baro-drift-0.1", "baro.drift:rate=0.1"),
     ("baro-drift-0.5", "baro.drift:rate=0.5"),
     ("baro-step-5m", "baro.drift:offset=5"),
     ("baro-stuck", "baro.stuck"),
@@ -70,9 +74,13 @@ FAULTS = [
 # of that reading (GPS 0.7 m, barometer 1.2 m, heading 0.2 rad with a horizontal field of about
 # 0.2 gauss): docs/field-test-bench.md. The others are kept to show where detection ends.
 NOT_VISIBLE = {
+    "gps-drift-0.05",        # slow drifts (GPS multipath): 0.6-1 m by the window's end
+    "gps-drift-0.1",         # 1.2-2 m by the window's end
     "gps-drift-0.2",         # 0.2 m/s: 1.4 m only after 7 s, and below the drift check's 0.2 m/s
     "baro-noise-0.5m",       # below the barometer's 1.2 m
+    "baro-drift-0.02",       # slow drifts (thermal): 0.24-0.4 m by the window's end
     "baro-drift-0.05",       # 0.6-1 m by the window's end
+    "baro-drift-0.1",        # 1.2-2 m by the window's end, about the barometer's noise
     "mag-noise-0.02",        # about 0.1 rad of heading
     "mag-bias-0.1",          # up to 0.46 rad of heading, less on most headings; |B| within 10-20%
     "mag-rotation-15",       # 0.26 rad
@@ -147,9 +155,9 @@ def by_kind(cases):
 def table(scores, own):
     """Markdown: one row per fault kind with a value per log without a fault of their own (in
     the order of LOGS), their totals, then the logs with one (`own`: their scores, or None)."""
-    lines = ["| case | logs | detected | first alarm correct | dominant status | delay [s] | "
+    lines = ["| case | logs | detected | first alarm correct | dominant status | delay [s] | let go [s] | "
              "pre-onset false alarms | Brier | position error p95 [m] | aligned [m] |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
 
     def cell(values, fmt):
         return " ".join("-" if v is None else fmt % v for v in values)
@@ -160,6 +168,7 @@ def table(scores, own):
         dominant = " ".join(str(c["dominant_mode"]) for c in group) if positive else "-"
         lines.append(f"| {kind} | {len(group)} | {detected_cell(group)} | {first} | {dominant} | "
                      f"{cell([c['delay_s'] for c in group], '%.2f')} | "
+                     f"{cell([c.get('release_s') for c in group], '%.1f')} | "
                      f"{cell([c['pre_onset_false_alarm_share'] for c in group], '%.3f')} | "
                      f"{cell([c['brier'] for c in group], '%.3f')} | "
                      f"{cell([c['position_error_p95_m'] for c in group], '%.1f')} | "
@@ -172,7 +181,9 @@ def table(scores, own):
     lines.append("")
     lines.append(f"Totals over {t['cases']} cases: detected {t['detected']}/{t['positives']}, first alarm correct "
                  f"{t['first_alarm_correct']}/{t['positives']}, clean negatives {t['negatives_clean']}/{t['negatives']}; "
-                 f"median delay {fmt(t['delay_median_s'], '%.2f')} s; false alarms before onset "
+                 f"median delay {fmt(t['delay_median_s'], '%.2f')} s; the expected status let go "
+                 f"{fmt(t.get('release_median_s'), '%.1f')} s after the fault's end (median; largest "
+                 f"{fmt(t.get('release_max_s'), '%.1f')} s); false alarms before onset "
                  f"{fmt(t['pre_onset_false_alarm_share'], '%.3f')} of the airborne time "
                  f"({fmt(t['false_alarm_episodes_per_min'], '%.1f')} episodes per minute); mean Brier "
                  f"{fmt(t['brier_mean'], '%.3f')}; mean position error p95 {fmt(t['position_error_p95_mean_m'], '%.1f')} m "

@@ -72,6 +72,11 @@ FaultScore score_fault(const FaultLabel& fault, const DetectorTrace& trace, cons
     score.first_alarm_correct = trace.mode_id[r.first] == score.expected_mode;
     break;
   }
+  if (score.detected && trace.t.back() >= end) {
+    score.release_s = 0.0;
+    for (const Run& r : runs(trace, w, [&](std::size_t i) { return trace.mode_id[i] == score.expected_mode; }))
+      if (r.start <= end && r.end > end) score.release_s = r.end - end;
+  }
   std::map<int, double> time_in;
   double window = 0.0;
   for (std::size_t i = 0; i < trace.t.size(); ++i)
@@ -138,6 +143,7 @@ CaseScore score_case(const std::string& name, const FaultLabels& labels, const D
     score.first_alarm_correct = first.first_alarm_correct;
     score.dominant_mode = first.dominant_mode;
     score.delay_s = first.delay_s;
+    score.release_s = first.release_s;
   }
 
   // False alarms before the onset, while airborne.
@@ -206,7 +212,7 @@ CaseScore score_case(const std::string& name, const FaultLabels& labels, const D
 
 ScoreTotals score_totals(std::span<const CaseScore> cases) {
   ScoreTotals totals;
-  std::vector<double> delays, p95, p95_aligned;
+  std::vector<double> delays, releases, p95, p95_aligned;
   double alarm = 0.0, airborne = 0.0, brier = 0.0;
   std::size_t episodes = 0, briers = 0;
   for (const CaseScore& c : cases) {
@@ -216,6 +222,7 @@ ScoreTotals score_totals(std::span<const CaseScore> cases) {
     if (c.first_alarm_correct.value_or(false)) ++totals.first_alarm_correct;
     if (c.clean.value_or(false)) ++totals.negatives_clean;
     if (c.delay_s) delays.push_back(*c.delay_s);
+    if (c.release_s) releases.push_back(*c.release_s);
     if (c.position_error_p95_m) p95.push_back(*c.position_error_p95_m);
     if (c.position_error_p95_aligned_m) p95_aligned.push_back(*c.position_error_p95_aligned_m);
     alarm += c.pre_onset_alarm_s;
@@ -230,6 +237,8 @@ ScoreTotals score_totals(std::span<const CaseScore> cases) {
   }
   if (!delays.empty()) totals.delay_max_s = *std::max_element(delays.begin(), delays.end());
   totals.delay_median_s = quantile(delays, 0.5);
+  if (!releases.empty()) totals.release_max_s = *std::max_element(releases.begin(), releases.end());
+  totals.release_median_s = quantile(releases, 0.5);
   totals.pre_onset_false_alarm_share = ratio(alarm, airborne);
   totals.false_alarm_episodes_per_min = ratio(double(episodes), airborne / 60.0);
   totals.brier_mean = ratio(brier, double(briers));

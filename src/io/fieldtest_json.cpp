@@ -162,7 +162,8 @@ ordered_json case_score_json(const CaseScore& s) {
                       {"delay_s", optional_json(f.delay_s)},
                       {"first_alarm_correct", f.first_alarm_correct},
                       {"dominant_mode", f.dominant_mode},
-                      {"expected_share", f.expected_share}});
+                      {"expected_share", f.expected_share},
+                      {"release_s", optional_json(f.release_s)}});
   return {{"name", s.name},
           {"positive", s.positive},
           {"detected", optional_json(s.detected)},
@@ -178,7 +179,8 @@ ordered_json case_score_json(const CaseScore& s) {
           {"position_error_p95_m", optional_json(s.position_error_p95_m)},
           {"position_error_p95_aligned_m", optional_json(s.position_error_p95_aligned_m)},
           {"confusion_s", confusion_json(s.confusion_s)},
-          {"faults", faults}};
+          {"faults", faults},
+          {"release_s", optional_json(s.release_s)}};
 }
 
 ordered_json score_totals_json(const ScoreTotals& t) {
@@ -195,7 +197,9 @@ ordered_json score_totals_json(const ScoreTotals& t) {
           {"brier_mean", optional_json(t.brier_mean)},
           {"position_error_p95_mean_m", optional_json(t.position_error_p95_mean_m)},
           {"position_error_p95_aligned_mean_m", optional_json(t.position_error_p95_aligned_mean_m)},
-          {"confusion_s", confusion_json(t.confusion_s)}};
+          {"confusion_s", confusion_json(t.confusion_s)},
+          {"release_median_s", optional_json(t.release_median_s)},
+          {"release_max_s", optional_json(t.release_max_s)}};
 }
 
 std::string case_name(const std::string& labels_path) {

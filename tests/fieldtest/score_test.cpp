@@ -54,6 +54,7 @@ TEST(Score, HandCheckedCase) {
   // - in the window [5, 9): healthy 1 s, baro 1 s, GPS 2 s: dominant 2, share 0.5.
   // - Brier with one-hot mu: a wrong row scores 2, a right one 0. Wrong rows: t = 1 (baro vs
   //   healthy), 5 (healthy vs GPS), 6 (baro vs GPS), 9 (GPS vs healthy): 8 / 12 s.
+  // - the GPS run spans the fault's end (9 s) to 10 s: released 1 s after the end.
   const auto labels = labels_with({{5.0, 9.0}});
   const auto trace = trace_of({1, 3, 1, 1, 1, 1, 3, 2, 2, 2, 1, 1});
   const CaseScore s = score_case("hand", labels, trace, nullptr, {});
@@ -63,6 +64,12 @@ TEST(Score, HandCheckedCase) {
   EXPECT_FALSE(*s.first_alarm_correct);
   EXPECT_EQ(*s.dominant_mode, 2);
   EXPECT_DOUBLE_EQ(s.faults[0].expected_share, 0.5);
+  EXPECT_DOUBLE_EQ(*s.release_s, 1.0);
+  EXPECT_DOUBLE_EQ(*s.faults[0].release_s, 1.0);
+  // Let go at the end exactly: 0; not detected: none.
+  EXPECT_DOUBLE_EQ(*score_case("on time", labels, trace_of({1, 1, 1, 1, 1, 2, 2, 2, 2, 1, 1, 1}), nullptr, {}).release_s,
+                   0.0);
+  EXPECT_FALSE(score_case("missed", labels, trace_of({1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1}), nullptr, {}).release_s);
   EXPECT_DOUBLE_EQ(s.pre_onset_airborne_s, 5.0);
   EXPECT_DOUBLE_EQ(*s.pre_onset_false_alarm_share, 0.2);
   EXPECT_EQ(s.false_alarm_episodes, 1u);
@@ -96,6 +103,7 @@ TEST(Score, SelfTestAPerfectDetectorScoresPerfectlyAndRandomOutputBadly) {
   EXPECT_EQ(*good.pre_onset_false_alarm_share, 0.0);
   EXPECT_EQ(good.false_alarm_episodes, 0u);
   EXPECT_NEAR(*good.brier, 0.0, 1e-12);
+  EXPECT_NEAR(*good.release_s, 0.0, 1e-9);
 
   DetectorTrace noisy = trace_of(random_modes, 0.1);
   for (auto& mu : noisy.mu) {  // random probabilities, normalised

@@ -45,6 +45,10 @@ struct FaultScore {
   bool first_alarm_correct = false;
   int dominant_mode = 0;          // the status reported for the longest time in the window
   double expected_share = 0.0;    // share of the window's time in the expected status
+  /// Detected faults: how long the expected status is still reported after the fault's end (the
+  /// run of it that spans the end; 0 when none does). nullopt when not detected or when the
+  /// trace ends before the fault does.
+  std::optional<double> release_s;
 };
 
 /// Seconds spent with true status i (rows) and reported mode_id j (columns 0..S + 1) while
@@ -59,6 +63,7 @@ struct CaseScore {
   std::optional<bool> detected, first_alarm_correct;
   std::optional<int> dominant_mode;
   std::optional<double> delay_s;
+  std::optional<double> release_s;         // the first fault's
   std::optional<bool> clean;               // negatives: no alarm held for the dwell while airborne
   double pre_onset_airborne_s = 0.0;       // airborne time before the first fault (all of it: negatives)
   double pre_onset_alarm_s = 0.0;
@@ -77,6 +82,7 @@ struct ScoreTotals {
   std::size_t cases = 0, positives = 0, negatives = 0;
   std::size_t detected = 0, first_alarm_correct = 0, negatives_clean = 0;
   std::optional<double> delay_median_s, delay_max_s;
+  std::optional<double> release_median_s, release_max_s;  // over the cases with a release_s
   std::optional<double> pre_onset_false_alarm_share;  // pooled over the cases' pre-onset airborne time
   std::optional<double> false_alarm_episodes_per_min;  // pooled likewise
   std::optional<double> brier_mean;
