@@ -514,11 +514,18 @@ void LogReference::advance(double t) {
   armed_.advance(t);
 }
 
-double LogReference::flight_mode() const {
-  return flight_mode_.latest() != nullptr ? flight_mode_.latest()->value : multicopter::kNaN;
+namespace {
+
+/// The value of the last sample a cursor passed, NaN before any.
+double latest_value(const SeriesCursor<RecordedFlight::Scalar>& cursor) {
+  return cursor.latest() != nullptr ? cursor.latest()->value : multicopter::kNaN;
 }
 
-double LogReference::armed() const { return armed_.latest() != nullptr ? armed_.latest()->value : multicopter::kNaN; }
+}  // namespace
+
+double LogReference::flight_mode() const { return latest_value(flight_mode_); }
+
+double LogReference::armed() const { return latest_value(armed_); }
 
 Vector3 LogReference::centre(std::string& sources) const {
   const auto* setpoint = settings_.health_set.centre == health::CentreSource::setpoint ? setpoint_.latest() : nullptr;

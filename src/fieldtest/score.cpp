@@ -56,7 +56,9 @@ FaultScore score_fault(const FaultLabel& fault, const DetectorTrace& trace, cons
   const double start = fault.start_boot_s, end = fault.end_boot_s;
   auto starts_inside = [&](const Run& r) { return r.start >= start && r.start < end && r.duration() >= options.dwell_s; };
 
-  for (const Run& r : runs(trace, w, [&](std::size_t i) { return trace.mode_id[i] == score.expected_mode; }))
+  const std::vector<Run> expected =
+      runs(trace, w, [&](std::size_t i) { return trace.mode_id[i] == score.expected_mode; });
+  for (const Run& r : expected)
     if (starts_inside(r)) {
       score.detected = true;
       score.delay_s = r.start - start;
@@ -74,7 +76,7 @@ FaultScore score_fault(const FaultLabel& fault, const DetectorTrace& trace, cons
   }
   if (score.detected && trace.t.back() >= end) {
     score.release_s = 0.0;
-    for (const Run& r : runs(trace, w, [&](std::size_t i) { return trace.mode_id[i] == score.expected_mode; }))
+    for (const Run& r : expected)
       if (r.start <= end && r.end > end) score.release_s = r.end - end;
   }
   std::map<int, double> time_in;
