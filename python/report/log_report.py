@@ -304,7 +304,18 @@ def report_css():
 
 def write_html(directory, summary):
     fractions = summary["time_fraction_recognised"]
-    rows = "".join(f"<tr><td>{html.escape(k)}</td><td>{100 * v:.1f}%</td></tr>" for k, v in fractions.items())
+    # In the status table's order (healthy, the sensors, out of envelope), "none" last, with colours.
+    table = [s for s in summary.get("statuses") or [] if isinstance(s, dict)]
+    if isinstance(summary.get("out_of_envelope"), dict):
+        table.append(summary["out_of_envelope"])
+    table.append({"name": "none", "title": "no status above the threshold", "colour": "#ffffff"})
+    known = {s.get("name") for s in table}
+    table += [{"name": k, "title": k, "colour": "#ffffff"} for k in fractions if k not in known]
+    rows = "".join(
+        f'<tr><td class="name"><span class="swatch" style="background:{html.escape(str(s.get("colour", "#fff")))}">'
+        f'</span>{html.escape(str(s.get("title", s["name"])))} <code>{html.escape(str(s["name"]))}</code></td>'
+        f"<td>{100 * fractions[s['name']]:.1f}%</td></tr>"
+        for s in table if s.get("name") in fractions)
     ratios = "".join(
         f"<tr><td>{html.escape(n)}</td><td>{m:.3g}</td><td>{100 * f:.1f}%</td></tr>"
         for n, m, f in zip(summary["test_ratio_names"], summary["max_test_ratio"],

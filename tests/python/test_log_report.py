@@ -85,6 +85,24 @@ def test_labels_are_listed_and_the_page_has_the_case_study_style(tmp_path):
     assert make_report.CSS.strip()[:40] in page
 
 
+def test_recognised_shares_follow_the_status_table(tmp_path):
+    write_flight(tmp_path)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    summary["statuses"] = [{"id": 1, "name": "healthy", "title": "healthy", "colour": "#2ca02c"},
+                           {"id": 2, "name": "gps", "title": "GPS anomaly", "colour": "#9467bd"},
+                           {"id": 3, "name": "baro", "title": "barometer anomaly", "colour": "#8c564b"},
+                           {"id": 4, "name": "compass", "title": "compass anomaly", "colour": "#e377c2"}]
+    (tmp_path / "summary.json").write_text(json.dumps(summary))
+    result = subprocess.run([sys.executable, str(SCRIPT), str(tmp_path), "--dpi", "40"], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    page = (tmp_path / "report.html").read_text()
+    titles = ["healthy <code>healthy</code>", "GPS anomaly <code>gps</code>", "barometer anomaly <code>baro</code>",
+              "compass anomaly <code>compass</code>", "no status above the threshold <code>none</code>"]
+    positions = [page.index(t) for t in titles]
+    assert positions == sorted(positions)
+    assert 'style="background:#9467bd"' in page
+
+
 def test_runs_of_equal_values():
     sys.path.insert(0, str(SCRIPT.parent))
     import log_report
