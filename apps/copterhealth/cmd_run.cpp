@@ -1,10 +1,12 @@
 // `copterhealth run`: the main job. The case study of the paper, flown once per estimator in
 // its own closed loop with the same random numbers, evaluated against the truth, written as
 // CSV, JSON, figures and one HTML report.
+#include <cctype>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <sstream>
 
 #include "commands.hpp"
 #include "copterhealth/core/error.hpp"
@@ -23,6 +25,7 @@ struct RunOptions {
   std::string out = "copterhealth-out";
   std::string scenario = "paper";
   std::optional<std::uint64_t> seed;
+  std::vector<std::string> beside;  // --beside "SCENARIO [KEY=VALUE ...]"
   bool figures = true;
 };
 
@@ -46,15 +49,34 @@ void print_summary(const std::vector<evaluation::EstimatorFlight>& flights) {
   }
 }
 
-int run(const RunOptions& options) {
-  const multicopter::Scenario scenario = io::load_scenario(options.scenario, overrides_of(options.sets));
-  const std::uint64_t seed = options.seed.value_or(scenario.seed);
-  // Written into a directory of its own, put in place of --out when complete (docs/robustness.md).
-  io::OutputDirectory output(options.out);
-  const std::filesystem::path& out = output.path();
-  std::fprintf(stderr, "copterhealth run: scenario %s, seed %llu, %ld steps, output in %s\n", scenario.name.c_str(),
-               static_cast<unsigned long long>(seed), scenario.step_count(), options.out.c_str());
+/// A scenario flown beside the main one (--beside "SCENARIO [KEY=VALUE ...]"): its name or YAML
+/// file, its overrides, and the folder under OUT/beside/ it is written to.
+struct BesideRun {
+  std::string spec;
+  std::string scenario;
+  std::vector<std::string> sets;
+  std::string folder;
+};
 
+BesideRun parse_beside(const std::string& spec) {
+  BesideRun beside{spec, {}, {}, {}};
+  std::istringstream words(spec);
+  std::string word;
+  while (words >> word) (beside.scenario.empty() ? beside.scenario : beside.sets.emplace_back()) = word;
+  if (beside.scenario.empty()) throw InputError("--beside: empty; give a scenario name or YAML file");
+  for (char c : spec) beside.folder += (std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '=' || c == '-')
+                                           ? c : '_';
+  return beside;
+}
+
+/// Flies `scenario` once per case-study estimator into `out` (flight.csv and interval_health.csv
+/// per estimator, scenario.yaml, metrics.json) and prints the summary table.
+nlohmann::json fly_case_study(const std::string& scenario_name, const std::vector<std::string>& sets,
+                              std::optional<std::uint64_t> seed_option, const std::filesystem::path& out) {
+  const multicopter::Scenario scenario = io::load_scenario(scenario_name, overrides_of(sets));
+  const std::uint64_t seed = seed_option.value_or(scenario.seed);
+  std::fprintf(stderr, "copterhealth run: scenario %s, seed %llu, %ld steps, output in %s\n", scenario.name.c_str(),
+               static_cast<unsigned long long>(seed), scenario.step_count(), out.string().c_str());
   nlohmann::json metrics = io::run_metrics_header(scenario, scenario.step_count());
   metrics["seed"] = seed;
   std::vector<evaluation::EstimatorFlight> flights;
@@ -84,12 +106,35 @@ int run(const RunOptions& options) {
   }
   {
     io::AtomicOutputFile yaml(out / "scenario.yaml");
-    yaml.stream() << io::scenario_text(options.scenario, overrides_of(options.sets));
+    yaml.stream() << io::scenario_text(scenario_name, overrides_of(sets));
     yaml.commit();
   }
-  io::write_json_file((out / "metrics.json").string(), metrics);
   print_summary(flights);
+  return metrics;
+}
+
+int run(const RunOptions& options) {
+  std::vector<BesideRun> beside;
+  for (const std::string& spec : options.beside) beside.push_back(parse_beside(spec));
+  // Every scenario is read before anything is flown, so that a bad one stops the run at once.
+  io::load_scenario(options.scenario, overrides_of(options.sets));
+  for (const BesideRun& b : beside) io::load_scenario(b.scenario, overrides_of(b.sets));
+
+  // Written into a directory of its own, put in place of --out when complete (docs/robustness.md).
+  io::OutputDirectory output(options.out);
+  const std::filesystem::path& out = output.path();
+  nlohmann::json metrics = fly_case_study(options.scenario, options.sets, options.seed, out);
   bool report = false;
+  for (const BesideRun& b : beside) {
+    const std::filesystem::path folder = std::filesystem::path("beside") / b.folder;
+    std::printf("\nbeside: %s\n", b.spec.c_str());
+    io::write_json_file((out / folder / "metrics.json").string(),
+                        fly_case_study(b.scenario, b.sets, std::nullopt, out / folder));
+    metrics["beside"].push_back({{"spec", b.spec}, {"scenario", b.scenario}, {"set", b.sets},
+                                 {"folder", folder.generic_string()}});
+    if (options.figures) make_figures_and_report((out / folder).string());
+  }
+  io::write_json_file((out / "metrics.json").string(), metrics);
   if (options.figures) {
     std::fprintf(stderr, "copterhealth run: drawing figures and report.html ...\n");
     report = make_figures_and_report(out.string());
@@ -111,6 +156,9 @@ void add_run_command(CLI::App& app, Action& action) {
   run_command->add_option("--set", options->sets, "Scenario override KEY=VALUE, e.g. estimator.policy=drop (repeatable)");
   run_command->add_option("--seed", options->seed, "Random seed (default: the scenario's)")
       ->check(non_negative_integer());
+  run_command->add_option("--beside", options->beside,
+                          "Also fly this scenario (name or YAML, then KEY=VALUE overrides, space-separated) "
+                          "into OUT/beside/ and compare it in the report (repeatable)");
   run_command->add_flag("!--no-figures", options->figures, "Write CSV and JSON only");
   run_command->callback([&action, options] { action = [options] { return run(*options); }; });
 }

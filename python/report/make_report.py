@@ -835,11 +835,11 @@ def _interval_name(iv):
                              pretty_anomaly(iv.label))
 
 
-def why_h_is_what_it_is(run, estimator):
-    """What H can show on this flight, from flight.csv: (sentence, every step inside the set),
-    or None without the columns. H is the probability that the *estimate's* distribution puts the
-    vehicle within eps of pM, so it can only drop where the estimate leaves the set or its spread
-    reaches eps; and it overstates where the estimate follows faulty readings."""
+def h_facts(run, estimator):
+    """What H can show on this flight, from flight.csv, or None without the columns: the
+    vehicle's largest deviation from pM [m], the share of steps it is outside the set, the median
+    estimated spread sqrt(trace P_pos) [m], the share of steps with 0.01 < H < 0.99, and per step
+    the vehicle's and the estimate's distances from pM, the spread, H, t and the true event."""
     try:
         px, py, pz, mx, my, mz, ex, ey, ez, vx, vy, vz, H, t = run.flight(
             estimator, "px", "py", "pz", "pM_x", "pM_y", "pM_z", "est_px", "est_py", "est_pz",
@@ -857,17 +857,32 @@ def why_h_is_what_it_is(run, estimator):
     ok = np.isfinite(H) & np.isfinite(spread)
     if not ok.any() or not _is_number(eps):
         return None
-    outside = 1.0 - float(np.mean(inside[ok]))
-    between = float(np.mean((H[ok] > 0.01) & (H[ok] < 0.99)))
+    return dict(eps=eps, ok=ok, deviation=deviation, estimated=estimated, spread=spread, H=H, t=t,
+                inside=inside, largest_deviation=float(np.max(deviation[ok])),
+                outside=1.0 - float(np.mean(inside[ok])), median_spread=float(np.median(spread[ok])),
+                between=float(np.mean((H[ok] > 0.01) & (H[ok] < 0.99))))
+
+
+def why_h_is_what_it_is(run, estimator):
+    """What H can show on this flight, from flight.csv: (sentence, every step inside the set),
+    or None without the columns. H is the probability that the *estimate's* distribution puts the
+    vehicle within eps of pM, so it can only drop where the estimate leaves the set or its spread
+    reaches eps; and it overstates where the estimate follows faulty readings."""
+    f = h_facts(run, estimator)
+    if f is None:
+        return None
+    eps, ok, H, t, inside = f["eps"], f["ok"], f["H"], f["t"], f["inside"]
+    outside = f["outside"]
     text = ("%s: the vehicle's largest deviation from pM is %s m against eps = %s m (outside the set "
             "on %s of the steps); the estimated spread is %s m (median, %s of eps); H lies strictly "
             "between 0.01 and 0.99 on %s of the steps"
-            % (run.display_name(estimator), _format_number(float(np.max(deviation[ok]))), _short(eps),
-               _format_percent(outside), _format_number(float(np.median(spread[ok])), 2),
-               _format_percent(float(np.median(spread[ok])) / eps, 0), _format_percent(between)))
+            % (run.display_name(estimator), _format_number(f["largest_deviation"]), _short(eps),
+               _format_percent(outside), _format_number(f["median_spread"], 2),
+               _format_percent(f["median_spread"] / eps, 0), _format_percent(f["between"])))
     if outside == 0.0:
         text += (". So H has no drop to show: the vehicle never leaves the set, and with a spread this small "
                  "against eps H is 1 wherever the estimate is a few spreads inside it")
+    estimated, deviation = f["estimated"], f["deviation"]
     overstated = []
     for iv in run.intervals:
         steps = ok & (t > iv.start) & (t <= iv.end)
@@ -1079,6 +1094,8 @@ pre { background: #f7f7f7; border: 1px solid #ddd; padding: 0.8em; overflow-x: a
 .notes li { color: #8a4b00; }
 .reading li { margin-bottom: 0.35em; }
 .small { font-size: 0.85em; color: #555; }
+.glance { background: #f3f7fb; border-left: 4px solid #1f77b4; padding: 0.5em 1em; margin: 1em 0; }
+.glance ul { margin: 0.3em 0 0; padding-left: 1.2em; }
 """
 
 
@@ -1227,6 +1244,138 @@ def delay_table(run):
     return "\n".join(out)
 
 
+def at_a_glance(run, besides):
+    """The first screen's answer to "does H drop, and why": sentences from flight.csv and the
+    flights beside this one ([(entry, RunData)], beside_runs)."""
+    facts = {e: h_facts(run, e) for e in run.estimators}
+    facts = {e: f for e, f in facts.items() if f is not None}
+    if not facts:
+        return []
+    name = run.display_name
+    eps = next(iter(facts.values()))["eps"]
+    sentences = []
+    mean_H = {e: float(np.mean(f["H"][f["ok"]])) for e, f in facts.items()}
+    inside = [e for e, f in facts.items() if f["outside"] == 0.0 and mean_H[e] >= 0.99]
+    if inside:
+        sentences.append(
+            "H of the %s stays at 1: %s the set (largest deviation %s m against eps = %s m) "
+            "and the estimated spread is %s of eps, so H has no drop to show and a Brier score of 0 says "
+            "nothing about it."
+            % (" and the ".join(name(e) for e in inside), "their vehicles never leave" if len(inside) > 1 else "its vehicle never leaves",
+               " / ".join(_format_number(facts[e]["largest_deviation"], 2) for e in inside), _short(eps),
+               " / ".join(_format_percent(facts[e]["median_spread"] / eps, 0) for e in inside)))
+    for e, f in facts.items():
+        if f["outside"] == 0.0 and e not in inside:
+            sentences.append(
+                "The vehicle of the %s never leaves the set, yet its mean H is %s (lowest %s): H falls where "
+                "the estimate leaves the set or its spread reaches eps, so these drops are H's false alarms."
+                % (name(e), _fixed(mean_H[e], 3), _fixed(float(np.min(f["H"][f["ok"]])), 3)))
+        if f["outside"] > 0.0:
+            sentences.append(
+                "The vehicle of the %s is outside the set on %s of the steps (largest deviation %s m), yet its "
+                "mean H is %s: H is what the estimate believes, and where the estimate follows a faulty "
+                "reading the vehicle is flown away while H stays high (Reading, Sensitivity)."
+                % (name(e), _format_percent(f["outside"]), _format_number(f["largest_deviation"], 2),
+                   _fixed(mean_H[e], 3)))
+    best = None
+    for entry, other in besides:
+        for e in other.estimators:
+            em = other.estimator_metrics(e)
+            brier, rule = em.get("brier"), em.get("brier_threshold")
+            if _is_number(brier) and _is_number(rule) and (best is None or rule - brier > best[0]):
+                best = (rule - brier, entry, other, e, brier, rule)
+    if best is not None and best[0] > max(TIE_BRIER, 0.05 * best[5]):
+        _, entry, other, e, brier, rule = best
+        sentences.append("Where the estimated spread is a sizeable share of eps, H is graded and says more than "
+                         "the 0/1 rule: flown beside, on %s, H of the %s scores %s against the rule's %s "
+                         "(section \u201cWhere H and the 0/1 rule differ\u201d)."
+                         % (entry.get("spec"), other.display_name(e), _fixed(brier, 4), _fixed(rule, 4)))
+    return sentences
+
+
+def beside_runs(run):
+    """[(entry, RunData)] of the scenarios flown beside this one (`run --beside`, metrics.json
+    "beside"); a folder that cannot be read is a note, not an error."""
+    out = []
+    for entry in run.metrics.get("beside") or []:
+        if not isinstance(entry, dict) or not isinstance(entry.get("folder"), str):
+            continue
+        try:
+            out.append((entry, RunData(os.path.join(run.outdir, entry["folder"]))))
+        except InputError as error:
+            run.notes.append("beside run %s not read: %s" % (entry.get("spec"), error))
+    return out
+
+
+def beside_section(run, besides, figures_drawn=True):
+    """HTML comparing H with the 0/1 rule on the scenarios flown beside this one ([(entry,
+    RunData)], beside_runs): where the vehicle leaves the set and the estimate's spread is a
+    sizeable share of eps, H and the rule differ; where the spread is a small share, H is itself 0
+    or 1 and they agree."""
+    if not besides:
+        return ""
+    rows, gains = [], []
+    for entry, other in besides:
+        for e in other.estimators:
+            f = h_facts(other, e)
+            em = other.estimator_metrics(e)
+            brier, rule = em.get("brier"), em.get("brier_threshold")
+            if f is None or not (_is_number(brier) and _is_number(rule)):
+                continue
+            rows.append((entry, other, e, f, brier, rule))
+            gains.append((rule - brier, entry, other, e, f, brier, rule))
+    out = ["<p>The case study cannot show what H adds: its vehicles stay inside the set. Beside it, "
+           "the same estimators on other scenarios (<code>copterhealth run --beside</code>), each with "
+           "its own report:</p>",
+           "<table>", "<tr><th class=\"name\">Flown beside</th><th>eps (m)</th><th class=\"name\">"
+           "Estimator</th><th>Steps outside the set</th><th>Median spread / eps</th>"
+           "<th>Steps with 0.01 &lt; H &lt; 0.99</th><th>Brier H</th><th>Brier 0/1 rule</th></tr>"]
+    for entry, other, e, f, brier, rule in rows:
+        link = '<a href="%s/report.html">%s</a>' % (_e(entry["folder"]), _e(entry.get("spec", "")))
+        better = rule - brier > max(TIE_BRIER, 0.05 * rule)
+        out.append("<tr><td class=\"name\">%s</td>%s%s%s%s%s%s%s</tr>" % (
+            link, _cell(_short(f["eps"])), _estimator_cell(other, e), _cell(_format_percent(f["outside"], 2)),
+            _cell(_format_percent(f["median_spread"] / f["eps"], 0)), _cell(_format_percent(f["between"])),
+            _cell(_fixed(brier, 4), ("best",) if better else ()), _cell(_fixed(rule, 4))))
+    out.append("</table>")
+    out.append('<p class="small">Spread: sqrt of the trace of the estimate&rsquo;s position covariance. '
+               'Bold: H scores at least 5 %% better than the 0/1 rule (and by more than %s).</p>'
+               % _fixed(TIE_BRIER, 4))
+    sentences = []
+    # H "differs" from the rule when it scores at least 5 % better than it (and by more than the tie).
+    differs = lambda g: g[0] > max(TIE_BRIER, 0.05 * g[6])
+    agree = [g for g in gains if not differs(g) and g[4]["outside"] > 0.0]
+    if agree:
+        sentences.append("Where the spread is a small share of eps, H is itself 0 or 1 almost everywhere "
+                         "and scores as the 0/1 rule does, although the vehicle leaves the set: %s."
+                         % "; ".join("%s, %s: outside on %s, spread %s of eps, Brier %s vs %s"
+                                     % (g[1].get("spec"), g[2].display_name(g[3]), _format_percent(g[4]["outside"], 2),
+                                        _format_percent(g[4]["median_spread"] / g[4]["eps"], 0),
+                                        _fixed(g[5], 4), _fixed(g[6], 4)) for g in agree))
+    differ = [g for g in gains if differs(g)]
+    if differ:
+        sentences.append("Where the spread is a sizeable share of eps, H is graded and scores better than "
+                         "the 0/1 rule: %s."
+                         % "; ".join("%s, %s: spread %s of eps, H between 0.01 and 0.99 on %s of the "
+                                     "steps, Brier %s vs %s"
+                                     % (g[1].get("spec"), g[2].display_name(g[3]),
+                                        _format_percent(g[4]["median_spread"] / g[4]["eps"], 0),
+                                        _format_percent(g[4]["between"]), _fixed(g[5], 4), _fixed(g[6], 4))
+                                     for g in differ))
+    if sentences:
+        out.append('<ul class="reading">%s</ul>' % "".join("<li>%s</li>" % _e(x) for x in sentences))
+    if differ and figures_drawn:
+        _, entry, other, e, f, brier, rule = max(differ, key=lambda g: g[0])
+        for name, caption in (("fig11_health_degree_modified_imm.png", "H of the modified IMM"),
+                              ("reliability_diagram.png", "Reliability of H and of the 0/1 rule")):
+            path = "%s/figures/%s" % (entry["folder"], name)
+            if os.path.isfile(os.path.join(run.outdir, path)):
+                out.append('<figure><img src="%s" alt="%s"><figcaption>%s, flown beside: %s. '
+                           "<code>%s</code></figcaption></figure>"
+                           % (_e(path), _e(caption), _e(caption), _e(entry.get("spec", "")), _e(path)))
+    return "\n".join(out)
+
+
 def build_html(run, figure_notes=(), figures_drawn=True):
     meta = run.metrics
     title = "copterhealth report — scenario %s" % meta.get("scenario", "?")
@@ -1252,6 +1401,12 @@ def build_html(run, figure_notes=(), figures_drawn=True):
                  '<code>python/report/make_report.py</code> from <code>metrics.json</code>, '
                  '<code>scenario.yaml</code> and the estimators&rsquo; CSV files.</p>')
 
+    besides = beside_runs(run)
+    glance = at_a_glance(run, besides)
+    if glance:
+        parts.append('<div class="glance"><strong>Does H drop, and why?</strong><ul>%s</ul></div>'
+                     % "".join("<li>%s</li>" % _e(x) for x in glance))
+
     parts.append("<h2>Summary</h2>")
     parts.append(summary_table(run))
 
@@ -1268,6 +1423,11 @@ def build_html(run, figure_notes=(), figures_drawn=True):
                  'Differences below %.1f percentage points of accuracy, %s of Brier score or '
                  '%d %% of RMSE are called &ldquo;about the same&rdquo;.</p>'
                  % (100 * TIE_ACCURACY, _fixed(TIE_BRIER, 4), int(100 * TIE_RMSE_RELATIVE)))
+
+    beside = beside_section(run, besides, figures_drawn)
+    if beside:
+        parts.append("<h2>Where H and the 0/1 rule differ</h2>")
+        parts.append(beside)
 
     parts.append("<h2>Per interval</h2>")
     parts.append(interval_table(run))

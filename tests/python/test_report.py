@@ -256,8 +256,15 @@ def test_reading_says_why_h_is_flat_and_where_it_overstates(tmp_path):
 
     _rewrite_flight(tmp_path / "modified_imm" / "flight.csv", always_inside)
     _rewrite_flight(tmp_path / "ekf" / "flight.csv", fooled)
+    # the classic IMM's vehicle at pM throughout while its synthetic H falls to about 0.2 after 2 s
+    _rewrite_flight(tmp_path / "classic_imm" / "flight.csv", lambda row: row.update(px="0", py="0", pz="-5"))
     html = Path(make_report.make_report(str(tmp_path), figures=False).html_path).read_text("utf-8")
-    assert "No step of the flight of the modified IMM (SHS) is outside the set" in html
+    glance = html[html.index("Does H drop, and why?"):html.index("<h2>Summary</h2>")]
+    assert ("H of the modified IMM (SHS) stays at 1: its vehicle never leaves the set (largest deviation 0 m "
+            "against eps = 0.3 m)") in glance
+    assert "The vehicle of the EKF (single model, SCS) is outside the set on 33.3 % of the steps" in glance
+    assert "The vehicle of the classic IMM (SHS) never leaves the set, yet its mean H is 0.7" in glance
+    assert "No step of the flights of the classic IMM (SHS) and the modified IMM (SHS) is outside the set" in html
     assert "says nothing about H" in html
     assert ("Modified IMM (SHS): the vehicle&#x27;s largest deviation from pM is 0 m against eps = 0.3 m "
             "(outside the set on 0.0 % of the steps)") in html
@@ -344,3 +351,41 @@ def test_one_estimator_at_the_top_gets_its_figures_only(tmp_path):
     assert "not drawn" not in html
     assert "fig12" not in html
     assert "recorded.csv" in html
+
+
+def test_flights_beside_are_compared_with_the_rule(tmp_path):
+    """`run --beside`: the report tells where H scores like the 0/1 rule and where it differs."""
+    main = build_outdir(tmp_path)
+    entries = []
+    for folder, spec, brier, rule in (("flat", "marginal", 0.1085, 0.1084),
+                                      ("tight", "marginal health.eps=0.1", 0.1466, 0.2189)):
+        directory = tmp_path / "beside" / folder
+        metrics = build_outdir(directory)
+        for entry in metrics["estimators"].values():
+            entry.update(brier=brier, brier_threshold=rule)
+        (directory / "metrics.json").write_text(json.dumps(metrics))
+        for estimator in ESTIMATORS:  # the vehicle leaves the set for the last half second
+            _rewrite_flight(directory / estimator / "flight.csv",
+                            lambda row: row.update(px="0.5") if float(row["t"]) > 2.5 else None)
+        entries.append({"spec": spec, "scenario": "marginal", "set": spec.split()[1:],
+                        "folder": "beside/" + folder})
+    main["beside"] = entries
+    (tmp_path / "metrics.json").write_text(json.dumps(main))
+    html = Path(make_report.make_report(str(tmp_path), figures=False).html_path).read_text("utf-8")
+    assert "<h2>Where H and the 0/1 rule differ</h2>" in html
+    assert '<a href="beside/tight/report.html">marginal health.eps=0.1</a>' in html
+    # variance 4e-4 m^2 per axis: spread sqrt(3 * 4e-4) = 0.035 m, 12 % of eps; outside on 50 of 300 steps
+    assert ("scores as the 0/1 rule does, although the vehicle leaves the set: marginal, EKF (single "
+            "model, SCS): outside on 16.67 %, spread 12 % of eps, Brier 0.1085 vs 0.1084") in html
+    assert ("H is graded and scores better than the 0/1 rule: marginal health.eps=0.1, EKF (single "
+            "model, SCS): spread 12 % of eps") in html
+    assert "Brier 0.1466 vs 0.2189" in html
+    glance = html[html.index("Does H drop, and why?"):html.index("<h2>Summary</h2>")]  # the first screen
+    assert "The vehicle of the EKF (single model, SCS) is outside the set on 0.7 % of the steps" in glance
+    assert ("flown beside, on marginal health.eps=0.1, H of the EKF (single model, SCS) scores 0.1466 "
+            "against the rule&#x27;s 0.2189") in glance
+    # without beside runs there is no such section
+    plain = tmp_path / "plain"
+    build_outdir(plain)
+    html = Path(make_report.make_report(str(plain), figures=False).html_path).read_text("utf-8")
+    assert "Where H and the 0/1 rule differ" not in html
