@@ -13,6 +13,7 @@
 
 #include <Eigen/Geometry>
 
+#include "copterhealth/core/random.hpp"
 #include "copterhealth/health/region_probability.hpp"
 
 namespace {
@@ -123,6 +124,55 @@ void run_family(benchmark::State& loop, const std::vector<Mixture>& family, Regi
   loop.counters["worst_member"] = static_cast<double>(std::max_element(per_call.begin(), per_call.end()) - per_call.begin());
   loop.counters["members"] = static_cast<double>(family.size());
 }
+
+/// Random single components beyond the families: a third concentrated near the boundary (largest
+/// std 1e-3 to 0.5 of eps, the others down to 1e-3 of it, the mean 0.8 to 1.2 eps from the centre),
+/// a third wider (largest std 0.01 to 1 of eps, the mean within 1.5 eps), a third as wide but down
+/// to 1e-6 anisotropic; tilted at random. Each is timed on its own (three calls); the counters give
+/// the cost's median, 99th and 99.9th percentiles and maximum per component [µs].
+std::vector<Mixture> random_components(int count) {
+  copterhealth::Random random(7);
+  std::vector<Mixture> out;
+  for (int trial = 0; trial < count; ++trial) {
+    const int kind = trial % 3;
+    const Matrix3 axes = (Eigen::AngleAxisd(6.0 * random.uniform(), Vector3::UnitZ()) *
+                          Eigen::AngleAxisd(3.0 * random.uniform(), Vector3::UnitY()) *
+                          Eigen::AngleAxisd(6.0 * random.uniform(), Vector3::UnitX()))
+                             .toRotationMatrix();
+    const double largest = kind == 0 ? std::pow(10.0, -3.0 + 2.7 * random.uniform()) : std::pow(10.0, -2.0 + 2.0 * random.uniform());
+    Vector3 variances;
+    for (int i = 0; i < 3; ++i) {
+      const double ratio = std::pow(10.0, (kind == 2 ? -6.0 : -3.0) * random.uniform());
+      variances[i] = largest * ratio * largest * ratio * kEps * kEps;
+    }
+    const Vector3 direction = Vector3(random.normal(), random.normal(), random.normal()).normalized();
+    const double distance = kind == 0 ? 0.8 + 0.4 * random.uniform() : 1.5 * random.uniform();
+    out.push_back(single(distance * kEps * direction, axes * variances.asDiagonal() * axes.transpose()));
+  }
+  return out;
+}
+
+void BM_HealthRandomComponents(benchmark::State& loop) {
+  static const std::vector<Mixture> components = random_components(20000);
+  std::vector<double> per_call;
+  for (auto _ : loop) {
+    per_call.clear();
+    for (const Mixture& m : components) {
+      const auto start = std::chrono::steady_clock::now();
+      for (int r = 0; r < 3; ++r)
+        benchmark::DoNotOptimize(mixture_probability(Region::ball, m, Vector3::Zero(), kEps, kFlightHealthTolerance));
+      per_call.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() / 3.0 * 1e6);
+    }
+  }
+  std::sort(per_call.begin(), per_call.end());
+  const auto at = [&](double q) { return per_call[static_cast<std::size_t>(q * static_cast<double>(per_call.size() - 1))]; };
+  loop.counters["p50_us"] = at(0.5);
+  loop.counters["p99_us"] = at(0.99);
+  loop.counters["p999_us"] = at(0.999);
+  loop.counters["max_us"] = per_call.back();
+  loop.counters["members"] = static_cast<double>(per_call.size());
+}
+BENCHMARK(BM_HealthRandomComponents)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 #define COPTERHEALTH_FAMILY(name)                                                                        \
   void BM_HealthFamily_##name(benchmark::State& loop, Region region, double tolerance) {               \

@@ -19,6 +19,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
 
 #include "copterhealth/core/error.hpp"
 #include "copterhealth/health/detail/ruben_reciprocals.hpp"
@@ -366,104 +367,335 @@ double slab_bound(const ReducedBall& ball, double distance) {
   return bound;
 }
 
-/// The n-point Gauss-Hermite rule of the standard normal density (probabilists' Hermite
-/// polynomials): sum_k weights[k] f(nodes[k]) = E f(Z), Z ~ N(0, 1), for every polynomial f of
-/// degree below 2n. By Golub-Welsch: the nodes are the eigenvalues of the Jacobi matrix (zero
-/// diagonal, sqrt(1), .., sqrt(n - 1) beside it), the weights the squared first components of
-/// its unit eigenvectors. Computed once per n (no packaged library has the rule).
-template <int N>
-struct HermiteRule {
-  std::array<double, N> nodes{}, weights{};
+/// A quadrature rule of at most kMaxSize nodes, held without allocation.
+struct QuadratureRule {
+  static constexpr int kMaxSize = 48;
+  std::array<double, kMaxSize> nodes{}, weights{};
+  std::size_t count = 0;
 };
 
-template <int N>
-const HermiteRule<N>& hermite_rule() {
-  static const HermiteRule<N> rule = [] {
-    Eigen::Matrix<double, N, N> jacobi = Eigen::Matrix<double, N, N>::Zero();
-    for (int k = 1; k < N; ++k) jacobi(k, k - 1) = jacobi(k - 1, k) = std::sqrt(static_cast<double>(k));
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, N, N>> solver(jacobi);
-    HermiteRule<N> result;
-    for (int k = 0; k < N; ++k) {
-      result.nodes[k] = solver.eigenvalues()[k];
-      result.weights[k] = solver.eigenvectors()(0, k) * solver.eigenvectors()(0, k);
-    }
-    return result;
-  }();
+/// Golub-Welsch: the n-point Gauss rule of the weight whose Jacobi matrix has zero diagonal and
+/// off_diagonal(k), k = 1..n-1, beside it: the nodes are the matrix's eigenvalues, the weights
+/// `mass` times the squared first components of its unit eigenvectors.
+template <class OffDiagonal>
+QuadratureRule golub_welsch(int n, OffDiagonal off_diagonal, double mass) {
+  constexpr int kMax = QuadratureRule::kMaxSize;
+  using Jacobi = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMax, kMax>;
+  Jacobi jacobi = Jacobi::Zero(n, n);
+  for (int k = 1; k < n; ++k) jacobi(k, k - 1) = jacobi(k - 1, k) = off_diagonal(k);
+  const Eigen::SelfAdjointEigenSolver<Jacobi> solver(jacobi);
+  QuadratureRule rule;
+  for (int k = 0; k < n; ++k) {
+    rule.nodes[rule.count] = solver.eigenvalues()[k];
+    rule.weights[rule.count++] = mass * solver.eigenvectors()(0, k) * solver.eigenvectors()(0, k);
+  }
   return rule;
 }
+
+// The rule sizes the Gauss-Hermite path takes in turn in each outer coordinate (docs 3.7).
+constexpr std::array<int, 9> kHermiteLadder = {3, 4, 6, 8, 12, 16, 24, 32, 48};
+
+/// The n-point Gauss-Hermite rules of the standard normal density (probabilists' Hermite
+/// polynomials), n = kHermiteLadder[level]: sum_k weights[k] f(nodes[k]) = E f(Z), Z ~ N(0, 1), for
+/// every polynomial f of degree below 2n; the Jacobi matrix has sqrt(k) beside its diagonal (no
+/// packaged library has the rule). Computed when the library is loaded, not in a flight's step.
+const std::array<QuadratureRule, kHermiteLadder.size()> kHermiteRules = [] {
+  std::array<QuadratureRule, kHermiteLadder.size()> rules;
+  for (std::size_t l = 0; l < rules.size(); ++l)
+    rules[l] = golub_welsch(kHermiteLadder[l], [](int k) { return std::sqrt(static_cast<double>(k)); }, 1.0);
+  return rules;
+}();
+
+const QuadratureRule& hermite_rule(int level) { return kHermiteRules[static_cast<std::size_t>(level)]; }
 
 // The largest slope, in the inner coordinate's standard deviations per outer one, at which the
 // Gauss-Hermite path is tried (docs 3.7): beyond it the ball's boundary crosses the outer
 // coordinates' mass and the rules converge too slowly to be worth their cost.
 constexpr double kMaxHermiteSlope = 2.0;
 
-// Two successive Gauss-Hermite rules are taken to have converged when they agree to this
-// fraction of the tolerance (docs 3.7): a rule that has not converged can agree with the one
-// before it by chance. Agreement to the whole tolerance let errors of up to 9.5 times it through
-// on 5 of 4154 random components the rules answered; so did a first pair of 6 and 8 points
-// (3.3 times, once in 12 000).
+// Two successive Gauss-Hermite rules in one coordinate are taken to have converged when they
+// agree to this fraction of the tolerance (docs 3.7): a rule that has not converged can agree
+// with the next by chance. Agreement to the whole tolerance let errors of up to 9.5 times it
+// through on 5 of 4154 random components the rules answered; so did a first pair of 6 and 8
+// points for every coordinate (3.3 times, once in 12 000).
 constexpr double kHermiteAgreement = 0.1;
 
-/// The coordinate to integrate exactly (innermost) for the Gauss-Hermite path: the one whose
-/// interval moves least, in its own standard deviations, as the others range over +-6 of theirs
-/// (docs 3.7); -1 when the others' mean already leaves no room or every slope is too steep.
-int hermite_inner_coordinate(const ReducedBall& ball) {
-  int best = -1;
-  double best_slope = kMaxHermiteSlope;
-  for (int inner = 0; inner < ball.dims; ++inner) {
-    double room = 1.0;  // radius^2 left at the outer coordinates' mean
-    for (int j = 0; j < ball.dims; ++j)
-      if (j != inner) room -= ball.offset[j] * ball.offset[j];
-    if (!(room > 0.0)) continue;
-    double slope = 0.0;
-    for (int j = 0; j < ball.dims; ++j)
-      if (j != inner)
-        slope = std::max(slope, (std::abs(ball.offset[j]) + 6.0 * ball.sigma[j]) * ball.sigma[j] /
-                                    (std::sqrt(room) * ball.sigma[inner]));
-    if (slope <= best_slope) {
-      best_slope = slope;
-      best = inner;
-    }
+// The rules are tried only where the outer coordinates' mass beyond the cut |x_outer| = 1 (where
+// the inner probability vanishes, not analytically) is below this fraction of the tolerance: a rule
+// with no node beyond the cut follows the integrand's analytic continuation there, and converges to
+// the wrong value (docs 3.7).
+constexpr double kCutMass = 1e-2;
+
+/// An upper bound on P(sum_j x_j^2 >= 1) over the given coordinates (x_j = b_j + sigma_j z_j):
+/// the cut is at least 1 - |b| away, and |sigma z| <= sigma_max |z|, so the bound is the
+/// chi-square (2 degrees of freedom, which bounds 1 too) tail exp(-((1 - |b|) / sigma_max)^2 / 2).
+double mass_beyond_cut(const ReducedBall& ball, std::span<const int> coordinates) {
+  double offset_squared = 0.0, largest = 0.0;
+  for (const int j : coordinates) {
+    offset_squared += ball.offset[j] * ball.offset[j];
+    largest = std::max(largest, ball.sigma[j]);
   }
-  return best;
+  const double distance = 1.0 - std::sqrt(offset_squared);
+  if (!(distance > 0.0)) return 1.0;
+  const double t = distance / largest;
+  return std::exp(-0.5 * t * t);
 }
 
-/// The N-point Gauss-Hermite rule in each outer coordinate of the reduced ball, the inner one
+/// The ladder level a coordinate's rules start at, from its slope (hermite_plan): 3 and 4 points
+/// below a slope of 0.003, 4 and 6 below 0.05, 6 and 8 below 0.3, else 8 and 12.
+int hermite_start_level(double slope) { return slope <= 0.003 ? 0 : slope <= 0.05 ? 1 : slope <= 0.3 ? 2 : 3; }
+
+/// The Gauss-Hermite path's plan (docs 3.7): the coordinate integrated exactly (innermost), the
+/// outer ones, and the ladder level each outer one starts at; inner = -1 when the path is not
+/// tried.
+struct HermitePlan {
+  int inner = -1;
+  int outer_count = 0;
+  std::array<int, 2> outer{};
+  std::array<int, 2> start{};
+};
+
+/// The inner coordinate is the one whose interval moves least, in its own standard deviations, as
+/// the others range over +-6 of theirs, among those whose outer coordinates' mass stays clear of
+/// the cut (mass_beyond_cut within kCutMass x `tolerance`); none when no coordinate qualifies or
+/// every slope is too steep. An outer coordinate that moves the interval little starts with small
+/// rules (hermite_start_level).
+HermitePlan hermite_plan(const ReducedBall& ball, double tolerance) {
+  HermitePlan plan;
+  double best_slope = kMaxHermiteSlope;
+  std::array<double, 3> best_slopes{};
+  for (int inner = 0; inner < ball.dims; ++inner) {
+    double room = 1.0;  // radius^2 left at the outer coordinates' mean
+    std::array<int, 2> outer{};
+    int outer_count = 0;
+    for (int j = 0; j < ball.dims; ++j)
+      if (j != inner) {
+        room -= ball.offset[j] * ball.offset[j];
+        outer[outer_count++] = j;
+      }
+    if (!(room > 0.0) ||
+        mass_beyond_cut(ball, std::span(outer.data(), static_cast<std::size_t>(outer_count))) > kCutMass * tolerance)
+      continue;
+    std::array<double, 3> slopes{};
+    double slope = 0.0;
+    for (int j = 0; j < ball.dims; ++j)
+      if (j != inner) {
+        slopes[j] = (std::abs(ball.offset[j]) + 6.0 * ball.sigma[j]) * ball.sigma[j] /
+                    (std::sqrt(room) * ball.sigma[inner]);
+        slope = std::max(slope, slopes[j]);
+      }
+    if (slope <= best_slope) {
+      best_slope = slope;
+      best_slopes = slopes;
+      plan.inner = inner;
+    }
+  }
+  if (plan.inner < 0) return plan;
+  for (int j = 0; j < ball.dims; ++j)
+    if (j != plan.inner) {
+      plan.outer[plan.outer_count] = j;
+      plan.start[plan.outer_count] = hermite_start_level(best_slopes[j]);
+      ++plan.outer_count;
+    }
+  return plan;
+}
+
+/// The Gauss-Hermite rules of the given ladder levels in the outer coordinates, the inner one
 /// exact: sum over the nodes of the weights times P(x_inner^2 <= 1 - sum_outer x_j^2). NaN when
 /// some node leaves the inner coordinate no room: the integrand is cut off between the nodes,
 /// which no polynomial rule follows.
-template <int N>
-double ball_hermite_sum(const ReducedBall& ball, int inner) {
-  const HermiteRule<N>& rule = hermite_rule<N>();
-  std::array<int, 2> outer{};
-  int outer_count = 0;
-  for (int j = 0; j < ball.dims; ++j)
-    if (j != inner) outer[outer_count++] = j;
-  const double b = ball.offset[inner], sigma = ball.sigma[inner];
-  bool emptied = false;  // a node where the outer coordinates leave no room: a kink in between
-  auto inner_probability = [&](double room) {  // room: the radius^2 the outer coordinates left
-    if (!(room > 0.0)) {
-      emptied = true;
-      return 0.0;
-    }
-    const Range range = quadratic_range(b, sigma, room - b * b);
-    return normal_interval(range.lo, range.hi);
-  };
+double ball_hermite_sum(const ReducedBall& ball, const HermitePlan& plan, std::array<int, 2> levels) {
+  const double b = ball.offset[plan.inner], sigma = ball.sigma[plan.inner];
+  const QuadratureRule& first = hermite_rule(levels[0]);
+  const QuadratureRule& second = hermite_rule(plan.outer_count == 2 ? levels[1] : 0);
+  const int o0 = plan.outer[0], o1 = plan.outer[1];
   double sum = 0.0;
-  for (int k = 0; k < N; ++k) {
-    const double x = ball.offset[outer[0]] + ball.sigma[outer[0]] * rule.nodes[k];
-    if (outer_count == 1) {
-      sum += rule.weights[k] * inner_probability(1.0 - x * x);
-      continue;
-    }
+  for (std::size_t k = 0; k < first.count; ++k) {
+    const double x = ball.offset[o0] + ball.sigma[o0] * first.nodes[k];
     double row = 0.0;
-    for (int l = 0; l < N; ++l) {
-      const double y = ball.offset[outer[1]] + ball.sigma[outer[1]] * rule.nodes[l];
-      row += rule.weights[l] * inner_probability(1.0 - x * x - y * y);
+    for (std::size_t l = 0; l < (plan.outer_count == 2 ? second.count : 1); ++l) {
+      const double y = plan.outer_count == 2 ? ball.offset[o1] + ball.sigma[o1] * second.nodes[l] : 0.0;
+      const double room = 1.0 - x * x - y * y;  // the radius^2 the outer coordinates left
+      if (!(room > 0.0)) return std::numeric_limits<double>::quiet_NaN();  // a kink between the nodes
+      const Range range = quadratic_range(b, sigma, room - b * b);
+      row += (plan.outer_count == 2 ? second.weights[l] : 1.0) * normal_interval(range.lo, range.hi);
     }
-    sum += rule.weights[k] * row;
+    sum += first.weights[k] * row;
   }
-  return emptied ? std::numeric_limits<double>::quiet_NaN() : sum;
+  return sum;
+}
+
+/// Docs 3.7: Gauss-Hermite rules in one or two outer coordinates, each refined on its own:
+/// `sum(l_0, l_1)` is the rule pair's sum at those ladder levels (NaN when a node leaves no room).
+/// At levels (l_0, l_1) the sum is compared with the sums with one coordinate's rule at its next
+/// level. When each such difference is within kHermiteAgreement x `tolerance`, the answer is the
+/// sum with both at their next level, by the combination S(l_0 + 1, l_1) + S(l_0, l_1 + 1) - S(l_0, l_1),
+/// and the differences are its error estimate; otherwise each coordinate that did not agree moves up
+/// the ladder. Empty when the ladder ends or a node leaves no room.
+template <class Sum>
+std::optional<Estimate> refine_rules(int outer_count, std::array<int, 2> level, double tolerance, Sum&& sum_at) {
+  constexpr int kLevels = static_cast<int>(kHermiteLadder.size());
+  std::array<std::array<double, kLevels>, kLevels> memo;  // S at (l_0, l_1), infinity until computed
+  for (auto& row : memo) row.fill(std::numeric_limits<double>::infinity());
+  auto sum = [&](int l0, int l1) {
+    double& entry = memo[static_cast<std::size_t>(l0)][static_cast<std::size_t>(l1)];
+    if (std::isinf(entry)) entry = sum_at(l0, l1);
+    return entry;
+  };
+  if (outer_count == 1) level[1] = 0;
+  for (;;) {
+    for (int j = 0; j < outer_count; ++j)
+      if (level[j] + 1 >= kLevels) return std::nullopt;
+    const double base = sum(level[0], level[1]);
+    if (std::isnan(base)) return std::nullopt;  // a wider rule reaches the cut too
+    std::array<double, 2> refined{}, difference{};
+    bool converged = true;
+    for (int j = 0; j < outer_count; ++j) {
+      refined[j] = j == 0 ? sum(level[0] + 1, level[1]) : sum(level[0], level[1] + 1);
+      if (std::isnan(refined[j])) return std::nullopt;
+      difference[j] = std::abs(refined[j] - base);
+      converged = converged && difference[j] <= kHermiteAgreement * tolerance;
+    }
+    if (converged) {
+      double value = base, error = 0.0;
+      for (int j = 0; j < outer_count; ++j) {
+        value += refined[j] - base;
+        error += difference[j];
+      }
+      return Estimate{value, error};
+    }
+    for (int j = 0; j < outer_count; ++j)
+      if (difference[j] > kHermiteAgreement * tolerance) ++level[j];
+  }
+}
+
+/// Docs 3.7: the ball probability by Gauss-Hermite rules in the outer principal coordinates of
+/// hermite_plan, the inner one exact (refine_rules); empty when the plan has no inner coordinate or
+/// the rules do not agree.
+std::optional<Estimate> ball_hermite(const ReducedBall& ball, double tolerance) {
+  const HermitePlan plan = hermite_plan(ball, tolerance);
+  if (plan.inner < 0) return std::nullopt;
+  return refine_rules(plan.outer_count, plan.start, tolerance,
+                      [&](int l0, int l1) { return ball_hermite_sum(ball, plan, {l0, l1}); });
+}
+
+/// The design point (docs 3.4, 3.7): the unit vector in standardised coordinates z
+/// (x = b + sigma z) towards the most likely point of the sphere |x| = 1, argmin |z| there. Its x
+/// is x_i = b_i / (1 + mu sigma_i^2) with mu the root of |x(mu)| = 1 (negative for a mean inside,
+/// positive outside), found by Newton's method on 1 / |x(mu)| - 1 inside a bracket that bisection
+/// keeps. Empty when the root is not found or z is too short to give a direction.
+struct DesignPoint {
+  std::array<double, 3> direction{};  // unit, in z
+  double distance = 0.0;              // |z|: the Mahalanobis distance from the mean to the sphere
+};
+
+std::optional<DesignPoint> design_point(const ReducedBall& ball) {
+  double offset_squared = 0.0, largest = 0.0;
+  for (int i = 0; i < ball.dims; ++i) {
+    offset_squared += ball.offset[i] * ball.offset[i];
+    largest = std::max(largest, ball.sigma[i] * ball.sigma[i]);
+  }
+  const bool inside = offset_squared < 1.0;
+  double lo = inside ? -1.0 / largest : 0.0, hi = inside ? 0.0 : 1e300;  // mu in (lo, hi)
+  double mu = 0.0;
+  std::array<double, 3> x{};
+  for (int iteration = 0; iteration < 60; ++iteration) {
+    double norm_squared = 0.0, slope_sum = 0.0;  // |x|^2 and -d|x|^2/dmu / 2
+    for (int i = 0; i < ball.dims; ++i) {
+      const double variance = ball.sigma[i] * ball.sigma[i], scale = 1.0 / (1.0 + mu * variance);
+      x[i] = ball.offset[i] * scale;
+      norm_squared += x[i] * x[i];
+      slope_sum += x[i] * x[i] * variance * scale;
+    }
+    const double norm = std::sqrt(norm_squared), residual = 1.0 / norm - 1.0;  // increases with mu
+    if (std::abs(norm - 1.0) <= 1e-13) break;
+    (residual > 0.0 ? hi : lo) = mu;
+    const double step = mu - residual / (slope_sum / (norm_squared * norm));
+    mu = step > lo && step < hi ? step : (hi >= 1e300 ? std::max(2.0 * lo, 1.0 / largest) : 0.5 * (lo + hi));
+    if (iteration == 59) return std::nullopt;
+  }
+  std::array<double, 3> z{};
+  double length_squared = 0.0;
+  for (int i = 0; i < ball.dims; ++i) {
+    z[i] = (x[i] - ball.offset[i]) / ball.sigma[i];
+    length_squared += z[i] * z[i];
+  }
+  const double distance = std::sqrt(length_squared);
+  if (!(length_squared > 1e-20)) {  // the mean on the sphere: the normal's direction, sigma b
+    length_squared = 0.0;
+    for (int i = 0; i < ball.dims; ++i) {
+      z[i] = ball.sigma[i] * ball.offset[i];
+      length_squared += z[i] * z[i];
+    }
+    if (!(length_squared > 0.0)) return std::nullopt;
+  }
+  const double length = std::sqrt(length_squared);
+  DesignPoint point{{}, distance};
+  for (int i = 0; i < ball.dims; ++i) point.direction[i] = z[i] / length;
+  return point;
+}
+
+/// Docs 3.7: the ball probability by Gauss-Hermite rules in standardised coordinates turned so
+/// that the inner one runs along the design point's direction e (design_point): x = b +
+/// sigma (t e + u_1 p + u_2 q), the inner t exactly (|x|^2 <= 1 is an interval of t, the roots of a
+/// quadratic) and the outer u by refine_rules from 4 and 6 points. At the design point the
+/// interval's end does not move to first order with u, which leaves only the sphere's curvature
+/// for the rules to follow: they converge where the principal axes' rules, whose inner end moves
+/// with the outer coordinates, do not. Tried only where the lines along e miss the ball for at most
+/// kCutMass x `tolerance` of the outer mass (their shadow's distance from u = 0 is the least of the
+/// support function |v / sigma| - (v / sigma) . b over unit v in the outer plane, sampled at 48
+/// angles and taken at 0.97 of it). Empty otherwise or when the rules do not agree.
+std::optional<Estimate> ball_design_hermite(const ReducedBall& ball, const DesignPoint& design, double tolerance) {
+  using V = Eigen::Vector3d;
+  const V e(design.direction.data()), sigma(ball.sigma.data()), b(ball.offset.data());
+  // An orthonormal basis of the plane (3-D) or line (2-D) orthogonal to e.
+  V p, q = V::Zero();
+  if (ball.dims == 2) {
+    p = V(-e[1], e[0], 0.0);
+  } else {
+    int least = 0;
+    for (int i = 1; i < 3; ++i)
+      if (std::abs(e[i]) < std::abs(e[least])) least = i;
+    p = e.cross(V::Unit(least)).normalized();
+    q = e.cross(p);
+  }
+  const int outer_count = ball.dims - 1;
+  // The shadow's distance from the origin of the outer plane (none: the lines miss the ball).
+  double shadow = std::numeric_limits<double>::infinity();
+  for (int k = 0; k < (outer_count == 2 ? 48 : 2); ++k) {
+    const double angle = outer_count == 2 ? 2.0 * std::numbers::pi * k / 48.0 : std::numbers::pi * k;
+    const V w = (std::cos(angle) * p + std::sin(angle) * q).cwiseQuotient(sigma.cwiseMax(1e-300));
+    shadow = std::min(shadow, w.norm() - w.dot(b));
+  }
+  const double reach = 0.97 * shadow;
+  if (!(shadow > 0.0) || std::exp(-0.5 * reach * reach) > kCutMass * tolerance) return std::nullopt;
+  // |b + t d + u_1 P + u_2 Q|^2 <= 1 with d = sigma e, P = sigma p, Q = sigma q (elementwise).
+  const V d = sigma.cwiseProduct(e), P = sigma.cwiseProduct(p), Q = sigma.cwiseProduct(q);
+  const double a = d.squaredNorm(), bd = b.dot(d), Pd = P.dot(d), Qd = Q.dot(d);
+  const double bb = b.squaredNorm() - 1.0, bP = b.dot(P), bQ = b.dot(Q), PP = P.squaredNorm(), PQ = P.dot(Q),
+               QQ = Q.squaredNorm();
+  auto sum_at = [&](int l0, int l1) {
+    const QuadratureRule& first = hermite_rule(l0);
+    const QuadratureRule& second = hermite_rule(outer_count == 2 ? l1 : 0);
+    double total = 0.0;
+    for (std::size_t k = 0; k < first.count; ++k) {
+      const double u = first.nodes[k];
+      double row = 0.0;
+      for (std::size_t l = 0; l < (outer_count == 2 ? second.count : 1); ++l) {
+        const double v = outer_count == 2 ? second.nodes[l] : 0.0;
+        const double beta = bd + u * Pd + v * Qd;
+        const double gamma = bb + 2.0 * (u * bP + v * bQ) + u * u * PP + 2.0 * u * v * PQ + v * v * QQ;
+        const double discriminant = beta * beta - a * gamma;
+        if (!(discriminant > 0.0)) return std::numeric_limits<double>::quiet_NaN();  // the line misses
+        const double root = -beta - std::copysign(std::sqrt(discriminant), beta);    // no cancellation
+        const double t1 = root / a, t2 = gamma / root;
+        row += (outer_count == 2 ? second.weights[l] : 1.0) * normal_interval(std::min(t1, t2), std::max(t1, t2));
+      }
+      total += first.weights[k] * row;
+    }
+    return total;
+  };
+  return refine_rules(outer_count, {1, 1}, tolerance, sum_at);
 }
 
 /// Docs 3.7: the ball probability with Gauss-Hermite rules of 8, 12 and 16 points in the first
@@ -471,45 +703,55 @@ double ball_hermite_sum(const ReducedBall& ball, int inner) {
 /// that crosses the mass of the second coordinate, where the full rule cannot converge. Taken
 /// as soon as two successive rules agree to kHermiteAgreement x `tolerance`; empty otherwise.
 std::optional<Estimate> ball_hermite_outer(const ReducedBall& ball, double tolerance) {
-  if (ball.dims != 3) return std::nullopt;
+  constexpr std::array<int, 1> kFirst = {0};
+  if (ball.dims != 3 || mass_beyond_cut(ball, kFirst) > kCutMass * tolerance) return std::nullopt;
   double slack = 1.0;
   for (int i = 0; i < 3; ++i) slack -= ball.offset[i] * ball.offset[i];
   const double b = ball.offset[0], sigma = ball.sigma[0];
-  auto sum = [&](const auto& rule) {
+  auto sum = [&](const QuadratureRule& rule) {
     double total = 0.0;
-    for (std::size_t k = 0; k < rule.nodes.size(); ++k) {
+    for (std::size_t k = 0; k < rule.count; ++k) {
       const double z = rule.nodes[k], x = b + sigma * z;
       if (!(x * x < 1.0)) return std::numeric_limits<double>::quiet_NaN();  // cut off: as ball_hermite_sum
       total += rule.weights[k] * ball_quadrature(ball, 1, slack - sigma * z * (2.0 * b + sigma * z)).value;
     }
     return total;
   };
-  // Each rule only when the one before did not settle it.
-  const double q8 = sum(hermite_rule<8>());
-  const double q12 = std::isnan(q8) ? q8 : sum(hermite_rule<12>());
+  // Each rule only when the one before did not settle it: levels 3, 4, 5 are 8, 12, 16 points.
+  const double q8 = sum(hermite_rule(3));
+  const double q12 = std::isnan(q8) ? q8 : sum(hermite_rule(4));
   if (std::abs(q12 - q8) <= kHermiteAgreement * tolerance) return Estimate{q12, std::abs(q12 - q8)};
-  const double q16 = std::isnan(q12) ? q12 : sum(hermite_rule<16>());
+  const double q16 = std::isnan(q12) ? q12 : sum(hermite_rule(5));
   if (std::abs(q16 - q12) <= kHermiteAgreement * tolerance) return Estimate{q16, std::abs(q16 - q12)};
   return std::nullopt;
 }
 
-/// Docs 3.7: the ball probability by Gauss-Hermite rules of 8, 12, 16 and 24 points in the outer
-/// coordinates, taken as soon as two successive rules agree to kHermiteAgreement x `tolerance`
-/// (the later one is the answer, their difference the error estimate); empty when no pair does,
-/// a node leaves no room, or the boundary is too steep to try (the caller then integrates
-/// adaptively).
-std::optional<Estimate> ball_hermite(const ReducedBall& ball, double tolerance) {
-  const int inner = hermite_inner_coordinate(ball);
-  if (inner < 0) return std::nullopt;
-  double previous = ball_hermite_sum<8>(ball, inner);
-  for (const auto sum : {&ball_hermite_sum<12>, &ball_hermite_sum<16>, &ball_hermite_sum<24>}) {
-    if (std::isnan(previous)) return std::nullopt;  // a wider rule reaches the cut too
-    const double next = sum(ball, inner);
-    if (std::abs(next - previous) <= kHermiteAgreement * tolerance) return Estimate{next, std::abs(next - previous)};
-    previous = next;
-  }
-  return std::nullopt;
+/// Docs 3.8: the isotropic ball, P(||b + sigma z|| <= 1) for z ~ N(0, I_3), in closed form (the
+/// non-central chi distribution with 3 degrees of freedom): with mu = |b|,
+/// t1 = (1 - mu) / sigma and t2 = -(1 + mu) / sigma,
+///   P = [Phi(t1) - Phi(t2)] - (sigma / mu) phi(t1) (1 - exp(-2 mu / sigma^2)),
+/// the second term 2 phi(1 / sigma) / sigma at mu = 0. `error` bounds the rounding of the two
+/// terms, which cancel when a wide spread has its mean far outside.
+Estimate isotropic_ball(double distance, double sigma) {
+  const double t1 = (1.0 - distance) / sigma, t2 = -(1.0 + distance) / sigma;
+  const double interval = normal_interval(t2, t1);
+  const double shell = distance > 0.0
+                           ? (sigma / distance) * normal_density(t1) * -std::expm1(-2.0 * distance / (sigma * sigma))
+                           : 2.0 / sigma * normal_density(t1);
+  return {interval - shell, 8.0 * kEpsilon * (interval + shell)};
 }
+
+// A reduced ball is taken as isotropic when its standard deviations differ by at most this
+// fraction of the tolerance, relative to the largest (docs 3.8): the closed form's error is then
+// at most 13 times the relative difference, 0.13 of the tolerance.
+constexpr double kIsotropyGap = 0.01;
+
+// A reduced ball's first coordinate is thin, and the flights take it by Gauss-Hermite rules over
+// discs (ball_thin_hermite) before Ruben's series, when its sigma is below this (in radii) and
+// below kThinRatio of the next: the series would then need more than ~1 / (2 sigma^2) = 100
+// chi-square terms (docs 3.7).
+constexpr double kThinSigma = 0.07;
+constexpr double kThinRatio = 0.3;
 
 /// Docs section 3.2: Ruben (1962), P(Q <= 1) for Q = sum_i lambda_i (z_i + delta_i)^2, as the
 /// mixture sum_k a_k P(chi^2_{n+2k} <= 1/beta), beta = lambda_min, whose weights a_k >= 0
@@ -628,17 +870,205 @@ std::optional<Estimate> ruben_series(const ReducedBall& ball, double absolute_to
         if (complement_accurate) {
           chi_square_tail = 1.0 - upper;
         } else {
+          // Summed until what is left, at most the next term over 1 - rho (the ratios fall), is
+          // below an ulp of the sum or a tenth of the caller's tolerance.
           chi_square_tail = 0.0;
           double term = t;
-          for (double j = k + 1; term > kEpsilon * chi_square_tail; ++j) {
+          for (double j = k + 1; term > 0.0; ++j) {
             chi_square_tail += term;
-            term *= half_y / (half_n + j + 1.0);
+            const double ratio = half_y / (half_n + j + 1.0);
+            term *= ratio;
+            if (ratio < 1.0 && term <= std::max(kEpsilon * chi_square_tail, 0.1 * absolute_tolerance) * (1.0 - ratio))
+              break;
           }
         }
         return Estimate{weighted + partial * chi_square_tail, tail_weight * chi_square_tail};
       }
     }
     weight_half();
+  }
+  return std::nullopt;
+}
+
+// The most radii disc_series takes at once.
+constexpr int kMaxRadii = 80;
+
+/// Docs 3.7: Ruben's series (section 3.2) for the disc (b_0 + s_0 z_0)^2 + (b_1 + s_1 z_1)^2 <= r_j^2
+/// at several radii at once, into `probabilities`: the weights a_k depend on the disc's shape only,
+/// so they are computed once, and only the chi-square terms F_{2+2k}(r_j^2 / beta) are per radius.
+/// Each probability is within `absolute_tolerance` (the series' rigorous truncation bound). False
+/// when a radius or the non-centrality takes the series out of range or past kRubenMaxTerms.
+bool disc_series(const ReducedBall& disc, std::span<const double> radius_squared, double absolute_tolerance,
+                 std::span<double> probabilities) {
+  const int count = static_cast<int>(radius_squared.size());
+  if (count > kMaxRadii || disc.dims != 2) return false;
+  const std::array<double, 2> variance = {disc.sigma[0] * disc.sigma[0], disc.sigma[1] * disc.sigma[1]};
+  const double beta = variance[0];
+  const double half_noncentrality = 0.5 * (disc.offset[0] * disc.offset[0] / variance[0] +
+                                           disc.offset[1] * disc.offset[1] / variance[1]);
+  if (half_noncentrality > 700.0) return false;
+  std::array<double, kMaxRadii> half_y{}, t{}, upper{}, weighted{};
+  for (int j = 0; j < count; ++j) {
+    half_y[j] = 0.5 * radius_squared[static_cast<std::size_t>(j)] / beta;  // 0: an empty disc, P = 0
+    if (!(half_y[j] >= 0.0) || half_y[j] > 700.0) return false;
+    upper[j] = std::exp(-half_y[j]);  // P(chi^2_2 > y)
+    t[j] = upper[j] * half_y[j];      // t_0 = exp(-y/2) (y/2) / Gamma(2)
+  }
+  // The weights as in ruben_series: a_{k+1} = (X_k + Y a_k) / (2 (k + 1)), X_k from the running
+  // sums U_i, V_i before a_k enters.
+  double a = std::exp(-half_noncentrality);
+  std::array<double, 2> q{}, u_weight{}, v_weight{}, u{}, v{};
+  double y_weight = 0.0;
+  for (int i = 0; i < 2; ++i) {
+    const double ratio = beta / variance[i];
+    a *= std::sqrt(ratio);
+    q[i] = 1.0 - ratio;
+    const double c = ratio * disc.offset[i] * disc.offset[i] / variance[i];
+    u_weight[i] = q[i] * (q[i] + c);
+    v_weight[i] = q[i] * c;
+    y_weight += q[i] + c;
+  }
+  double weight_sum = 0.0, weight_compensation = 0.0;  // S_k (Neumaier summation)
+  for (int k = 0; k < kRubenMaxTerms; ++k) {
+    const double sum = weight_sum + a;
+    weight_compensation += (std::max(weight_sum, a) - sum) + std::min(weight_sum, a);
+    weight_sum = sum;
+    const double partial = weight_sum + weight_compensation;  // S_k
+    const double reciprocal = 1.0 / (k + 2.0);
+    for (int j = 0; j < count; ++j) {
+      weighted[j] += t[j] * partial;
+      upper[j] += t[j];                        // P(chi^2_{2 + 2(k+1)} > y_j)
+      t[j] *= half_y[j] * reciprocal;          // t_{k+1}
+    }
+    if (k % 8 == 7) {  // truncation after K = k + 1 terms, as in ruben_series
+      const double tail_weight = std::max(0.0, 1.0 - partial);
+      double bound = 0.0;  // the largest F_{2+2K}(y_j), bounded from above
+      bool bounded = true;
+      for (int j = 0; j < count; ++j) {
+        const double rho_denominator = k + 3.0;  // n/2 + K + 1
+        if (upper[j] <= 0.5) bound = std::max(bound, 1.0 - upper[j]);
+        else if (half_y[j] < rho_denominator)
+          bound = std::max(bound, t[j] * rho_denominator / (rho_denominator - half_y[j]));
+        else bounded = false;
+      }
+      if (bounded && (tail_weight * bound <= absolute_tolerance || tail_weight <= 4.0 * kEpsilon)) {
+        // F_{2+2K}(y_j): 1 - upper where that is accurate, else the sum of the t_m from m = K on,
+        // all radii together, until what is left (at most the next term over 1 - rho) is below a
+        // tenth of the tolerance or an ulp of the sum.
+        std::array<double, kMaxRadii> chi_square{}, term{};
+        bool summing = false;
+        for (int j = 0; j < count; ++j) {
+          chi_square[j] = upper[j] <= 0.5 ? 1.0 - upper[j] : 0.0;
+          term[j] = upper[j] <= 0.5 ? 0.0 : t[j];
+          summing = summing || term[j] > 0.0;
+        }
+        for (double m = k + 1.0; summing; ++m) {
+          const double reciprocal = 1.0 / (m + 2.0);
+          summing = false;
+          for (int j = 0; j < count; ++j) {
+            chi_square[j] += term[j];
+            term[j] *= half_y[j] * reciprocal;
+            const double rho = half_y[j] * reciprocal;
+            const double rest = rho < 1.0 ? term[j] / (1.0 - rho) : std::numeric_limits<double>::infinity();
+            summing = summing || (term[j] > 0.0 && rest > std::max(kEpsilon * chi_square[j], 0.1 * absolute_tolerance));
+          }
+        }
+        for (int j = 0; j < count; ++j)
+          probabilities[static_cast<std::size_t>(j)] = std::clamp(weighted[j] + partial * chi_square[j], 0.0, 1.0);
+        return true;
+      }
+    }
+    const double x_weight = u_weight[0] * u[0] + v_weight[0] * v[0] + u_weight[1] * u[1] + v_weight[1] * v[1];
+    const double next = (x_weight + y_weight * a) / (2.0 * (k + 1.0));
+    for (int i = 0; i < 2; ++i) {
+      u[i] = q[i] * u[i] + a;
+      v[i] = q[i] * v[i] + u[i];
+    }
+    a = next;
+  }
+  return false;
+}
+
+/// The n-point Gauss-Legendre rules on [-1, 1], n = kLegendreLadder[level] (the Jacobi matrix has
+/// k / sqrt(4 k^2 - 1) beside its diagonal, the weights sum to 2), computed when the library is loaded.
+constexpr std::array<int, 4> kLegendreLadder = {16, 24, 32, 48};
+
+const std::array<QuadratureRule, kLegendreLadder.size()> kLegendreRules = [] {
+  std::array<QuadratureRule, kLegendreLadder.size()> rules;
+  for (std::size_t l = 0; l < rules.size(); ++l)
+    rules[l] = golub_welsch(kLegendreLadder[l], [](int k) { return k / std::sqrt(4.0 * k * k - 1.0); }, 2.0);
+  return rules;
+}();
+
+/// Nodes z and weights w with sum_k w_k f(z_k) ~ E f(Z), Z ~ N(0, 1): at most kMaxRadii of them.
+struct WeightedNodes {
+  std::array<double, kMaxRadii> z{}, w{};
+  std::size_t count = 0;
+};
+
+/// A Gauss-Hermite rule as WeightedNodes.
+WeightedNodes hermite_nodes(int level) {
+  const QuadratureRule& rule = hermite_rule(level);
+  WeightedNodes out;
+  for (std::size_t k = 0; k < rule.count; ++k) out.z[out.count] = rule.nodes[k], out.w[out.count++] = rule.weights[k];
+  return out;
+}
+
+/// A Gauss-Legendre rule on [lo, hi] for the standard normal density (its weights times phi).
+WeightedNodes legendre_nodes(int level, double lo, double hi) {
+  const QuadratureRule& rule = kLegendreRules[static_cast<std::size_t>(level)];
+  const double middle = 0.5 * (lo + hi), half = 0.5 * (hi - lo);
+  WeightedNodes out;
+  for (std::size_t k = 0; k < rule.count; ++k) {
+    out.z[out.count] = middle + half * rule.nodes[k];
+    out.w[out.count] = half * rule.weights[k] * normal_density(out.z[out.count]);
+    ++out.count;
+  }
+  return out;
+}
+
+/// Docs 3.7: a thin first coordinate (the smallest sigma) by one-dimensional rules, and at each of
+/// their nodes the disc left to the other two by disc_series, which the thin coordinate alone made
+/// slow or out of range in the three-dimensional series (its terms grow with
+/// lambda_max / lambda_min and 1 / lambda_min). Where the thin coordinate's mass reaches no cut
+/// (|x_0| = 1, kCutMass), its Gauss-Hermite rules climb the ladder from the level its slope gives
+/// (as hermite_plan, against the disc's smaller sigma) up to 16 points; where it does, the integrand
+/// vanishes beyond the cut and Gauss-Legendre rules of 16, 24, 32 and 48 points cover the admissible
+/// part of the window that holds all but kCutMass x `tolerance` of the mass (the disc's probability
+/// is an entire function of its squared radius, so the integrand is smooth up to the cut). Two
+/// successive rules must agree to kHermiteAgreement x `tolerance`; the discs are summed to a
+/// hundredth of it. Empty when the series is out of range or no pair agrees.
+std::optional<Estimate> ball_thin_hermite(const ReducedBall& ball, double tolerance) {
+  if (ball.dims != 3) return std::nullopt;
+  const double b = ball.offset[0], sigma = ball.sigma[0];
+  const double room = 1.0 - b * b;
+  if (!(room > 0.0)) return std::nullopt;
+  constexpr std::array<int, 1> kFirst = {0};
+  const bool cut = mass_beyond_cut(ball, kFirst) > kCutMass * tolerance;
+  // The Legendre rules' window: the admissible z within +-w, P(|Z| > w) <= exp(-w^2 / 2) = kCutMass x tolerance.
+  const double window = std::sqrt(-2.0 * std::log(kCutMass * tolerance));
+  const double lo = std::max((-1.0 - b) / sigma, -window), hi = std::min((1.0 - b) / sigma, window);
+  const ReducedBall disc{2, {ball.sigma[1], ball.sigma[2], 0.0}, {ball.offset[1], ball.offset[2], 0.0}};
+  const double slope = (std::abs(b) + 6.0 * sigma) * sigma / (std::sqrt(room) * ball.sigma[1]);
+  const int first = cut ? 0 : hermite_start_level(slope);
+  const int last = cut ? static_cast<int>(kLegendreLadder.size()) - 1 : 5;  // 48 or 16 points
+  for (int level = first; level < last; ++level) {
+    const WeightedNodes coarse = cut ? legendre_nodes(level, lo, hi) : hermite_nodes(level);
+    const WeightedNodes fine = cut ? legendre_nodes(level + 1, lo, hi) : hermite_nodes(level + 1);
+    std::array<double, kMaxRadii> radius_squared{}, probability{};
+    const std::size_t count = coarse.count + fine.count;
+    for (std::size_t k = 0; k < count; ++k) {
+      const double x = b + sigma * (k < coarse.count ? coarse.z[k] : fine.z[k - coarse.count]);
+      radius_squared[k] = std::max(1.0 - x * x, 0.0);
+    }
+    if (!disc_series(disc, std::span(radius_squared.data(), count), 0.01 * tolerance,
+                     std::span(probability.data(), count)))
+      return std::nullopt;
+    double q_coarse = 0.0, q_fine = 0.0;
+    for (std::size_t k = 0; k < coarse.count; ++k) q_coarse += coarse.w[k] * probability[k];
+    for (std::size_t k = 0; k < fine.count; ++k) q_fine += fine.w[k] * probability[coarse.count + k];
+    if (std::abs(q_fine - q_coarse) <= kHermiteAgreement * tolerance)
+      return Estimate{q_fine, std::abs(q_fine - q_coarse)};
   }
   return std::nullopt;
 }
@@ -966,13 +1396,45 @@ ProbabilityEstimate ball_estimate(const Vector3& mean, const Matrix3& cov, const
     const double slab = slab_bound(ball, distance);
     if (slab <= settles_at_zero) return make(0.0, slab, ProbabilityMethod::exact);
   }
+  const double isotropy_gap = std::max(kIsotropyGap * tolerance, 4.0 * kEpsilon);
+  if (ball.dims == 3 && ball.sigma[2] - ball.sigma[0] <= isotropy_gap * ball.sigma[2]) {
+    const double sigma = std::sqrt((ball.sigma[0] * ball.sigma[0] + ball.sigma[1] * ball.sigma[1] +
+                                    ball.sigma[2] * ball.sigma[2]) / 3.0);
+    const Estimate isotropic = isotropic_ball(distance, sigma);
+    const double anisotropy = 13.0 * (ball.sigma[2] - ball.sigma[0]) / ball.sigma[2];
+    // To the last digits only where the terms do not cancel (then relative error ~ eps).
+    if (tolerance > 0.0 || isotropic.error <= 32.0 * kEpsilon * isotropic.value)
+      return make(isotropic.value, isotropic.error + anisotropy, ProbabilityMethod::exact);
+  }
 
+  if (tolerance > 0.0 && ball.dims == 3 && ball.sigma[0] <= kThinRatio * ball.sigma[1] && ball.sigma[0] < kThinSigma)
+    if (const std::optional<Estimate> hermite = ball_thin_hermite(ball, tolerance))
+      return make(hermite->value, hermite->error, ProbabilityMethod::gauss_hermite);
   // The reduced ball has radius 1: an absolute tolerance on P is one on the series.
   if (const std::optional<Estimate> series =
           ball.dims == 2 ? ruben_series<2>(ball, tolerance) : ruben_series<3>(ball, tolerance))
     return make(series->value, series->error, ProbabilityMethod::ruben_series);
+  // The design point's bounds (docs 3.4): the Mahalanobis distance d from the mean to the sphere.
+  // Outside, the ball lies beyond the tangent plane at the design point: P <= Phi(-d). Inside, the
+  // ball holds the Mahalanobis ball of radius d about the mean: 1 - P <= P(chi^2_n > d^2). d is
+  // taken 1e-9 short, for the root's last digits.
+  const std::optional<DesignPoint> design = design_point(ball);
+  if (design) {
+    const double d = design->distance * (1.0 - 1e-9);
+    if (distance < 1.0) {
+      const double outside = chi_square_upper_tail(ball.dims, d * d);
+      if (outside <= settles_at_one) return make(1.0, outside, ProbabilityMethod::exact);
+    } else {
+      const double inside = normal_upper_tail(d);
+      if (inside <= settles_at_zero) return make(0.0, inside, ProbabilityMethod::exact);
+    }
+  }
   if (tolerance > 0.0) {
     if (const std::optional<Estimate> hermite = ball_hermite(ball, tolerance))
+      return make(hermite->value, hermite->error, ProbabilityMethod::gauss_hermite);
+    if (const std::optional<Estimate> hermite = design ? ball_design_hermite(ball, *design, tolerance) : std::nullopt)
+      return make(hermite->value, hermite->error, ProbabilityMethod::gauss_hermite);
+    if (const std::optional<Estimate> hermite = ball_thin_hermite(ball, tolerance))
       return make(hermite->value, hermite->error, ProbabilityMethod::gauss_hermite);
     if (const std::optional<Estimate> hermite = ball_hermite_outer(ball, tolerance))
       return make(hermite->value, hermite->error, ProbabilityMethod::gauss_hermite);

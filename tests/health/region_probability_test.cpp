@@ -621,6 +621,71 @@ TEST(MixtureProbability, TheGaussHermiteRulesKeepTheToleranceOnRandomHardCompone
   std::cout << "[          ] 400 components: " << hermite << " by Gauss-Hermite, worst difference " << worst << "\n";
 }
 
+TEST(MixtureProbability, TheRulesFollowCutsAndCrossingBoundariesWithoutTheQuadrature) {
+  // Shapes the principal axes' rules cannot take, in principal axes (diagonal covariance, radius 1):
+  // a thin axis whose mass reaches its cut |x_0| = 1 (Gauss-Legendre over the admissible part), and
+  // a concentrated mean near the sphere whose boundary crosses two coordinates (turned to the design
+  // point). Each must be answered by the rules, within the tolerance of the full computation; the
+  // first two were off by 9.4e-7 and 2.7e-8 when the rules missed the cut.
+  struct Case {
+    Vector3 sigma, mean;
+  };
+  const Case cases[] = {{{0.02187, 0.196, 0.2493}, {-0.9075, 0.06216, 0.1616}},
+                        {{0.01893, 0.3263, 0.5191}, {0.9164, 0.5502, -0.118}},
+                        {{0.0162, 0.0212, 0.0597}, {-0.67, 0.609, -0.277}},
+                        {{0.00328, 0.0107, 0.0647}, {0.419, -0.845, -0.0479}}};
+  for (const Case& c : cases) {
+    const Matrix3 cov = c.sigma.cwiseProduct(c.sigma).asDiagonal();
+    const ProbabilityEstimate flight = ball_probability_estimate(c.mean, cov, Vector3::Zero(), 1.0, kFlightHealthTolerance);
+    EXPECT_EQ(flight.method, ProbabilityMethod::gauss_hermite) << c.mean.transpose();
+    EXPECT_NEAR(flight.probability, ball_probability(c.mean, cov, Vector3::Zero(), 1.0), kFlightHealthTolerance)
+        << c.mean.transpose();
+  }
+}
+
+TEST(BallProbability, DesignPointBoundsSettleFarMeansSqueezedByAThinAxis) {
+  // The mean 0.44 outside along a 0.25-wide axis but 27 standard deviations of a thin one away
+  // from any point of the sphere: P ~ 1e-243, which neither the chi-square nor the slab bounds see.
+  const Vector3 sigma(0.000826, 0.00745, 0.247), mean(-0.685, -0.976, -0.801);
+  const Matrix3 cov = sigma.cwiseProduct(sigma).asDiagonal();
+  const ProbabilityEstimate flight = ball_probability_estimate(mean, cov, Vector3::Zero(), 1.0, kFlightHealthTolerance);
+  EXPECT_EQ(flight.method, ProbabilityMethod::exact);
+  EXPECT_EQ(flight.probability, 0.0);
+  EXPECT_LT(ball_probability(mean, cov, Vector3::Zero(), 1.0), 1e-200);
+}
+
+// The same check at scale, too long for every commit (about 1.5 ms a component for the full
+// computation): 100 000 components of the shapes above and 60 000 wider ones (std 0.01 to 1 of eps
+// in ratios to 1e-3, the mean anywhere within 1.5 eps). Run it with --gtest_also_run_disabled_tests
+// --gtest_filter='MixtureProbability.DISABLED_TheFlightsKeepTheToleranceOnManyRandomComponents'
+TEST(MixtureProbability, DISABLED_TheFlightsKeepTheToleranceOnManyRandomComponents) {
+  Random random(2027);
+  int by_rules = 0, counted = 0;
+  double worst = 0.0;
+  for (int trial = 0; trial < 160000; ++trial) {
+    const bool wide = trial >= 100000;
+    const Matrix3 axes = rotation(6.0 * random.uniform(), 3.0 * random.uniform(), 6.0 * random.uniform());
+    const double largest = wide ? std::pow(10.0, -2.0 + 2.0 * random.uniform()) : std::pow(10.0, -3.0 + 2.7 * random.uniform());
+    Vector3 variances;
+    for (int i = 0; i < 3; ++i) {
+      const double ratio = std::pow(10.0, (wide ? -3.0 : -5.0) * random.uniform());
+      variances[i] = largest * ratio * largest * ratio;
+    }
+    const Matrix3 cov = axes * variances.asDiagonal() * axes.transpose();
+    const Vector3 direction = Vector3(random.normal(), random.normal(), random.normal()).normalized();
+    const Vector3 mean = (wide ? 1.5 * random.uniform() : 0.8 + 0.4 * random.uniform()) * direction;
+    const ProbabilityEstimate flight = ball_probability_estimate(mean, cov, Vector3::Zero(), 1.0, kFlightHealthTolerance);
+    if (flight.method != ProbabilityMethod::gauss_hermite && flight.method != ProbabilityMethod::ruben_series) continue;
+    const double full = ball_probability(mean, cov, Vector3::Zero(), 1.0);
+    EXPECT_NEAR(flight.probability, full, kFlightHealthTolerance) << "trial " << trial;
+    worst = std::max(worst, std::abs(flight.probability - full));
+    by_rules += flight.method == ProbabilityMethod::gauss_hermite ? 1 : 0;
+    ++counted;
+  }
+  std::cout << "[          ] " << counted << " components computed (not settled by a bound): " << by_rules
+            << " by Gauss-Hermite rules, worst difference " << worst << "\n";
+}
+
 TEST(MixtureProbability, RefusesNegativeOrNonFiniteWeights) {
   std::vector<MixtureComponent> components = {{-0.1, Vector3::Zero(), 1e-3 * Matrix3::Identity()}};
   EXPECT_THROW(mixture_probability(Region::ball, components, Vector3::Zero(), 0.3), std::invalid_argument);

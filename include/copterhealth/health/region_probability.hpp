@@ -8,9 +8,10 @@
 // The health set is the Euclidean ball ||p - center|| <= eps of Definition 2 (the default)
 // or the axis-aligned box |p_i - center_i| <= eps (the "polyhedron" of the text).
 //
-// Methods and error bounds are in docs/health-degree.md: the ball uses Ruben's series
-// (rigorous truncation bound) when it converges quickly and a nested Gauss-Kronrod
-// quadrature otherwise; the box is an exact product for a diagonal covariance and a nested
+// Methods and error bounds are in docs/health-degree.md: the ball uses rigorous bounds, a closed
+// form for an isotropic covariance, Ruben's series (rigorous truncation bound) when it converges
+// quickly, Gauss-Hermite rules whose successive sums must agree (flights only, to a tolerance),
+// and a nested Gauss-Kronrod quadrature otherwise; the box is an exact product for a diagonal covariance and a nested
 // quadrature otherwise (sequential conditioning, or whitened coordinates when nearly
 // singular). Results are in [0, 1], never NaN for valid arguments.
 #pragma once
@@ -35,8 +36,8 @@ bool parse(std::string_view text, Region& region);
 
 /// How a probability was computed.
 enum class ProbabilityMethod {
-  exact,             // closed form: degenerate covariance, 1-D case, diagonal box, or a
-                     // rigorous bound within half an ulp of 0 or 1
+  exact,             // closed form: degenerate covariance, 1-D case, isotropic ball, diagonal box,
+                     // or a rigorous bound within half an ulp (or the tolerance) of 0 or 1
   ruben_series,      // Ruben's mixture of chi-square CDFs with its truncation bound
   nested_quadrature, // Gauss-Kronrod over the outer coordinates, erfc in the innermost one
   gauss_hermite,     // Gauss-Hermite rules over the outer coordinates, erfc in the innermost one
