@@ -115,7 +115,13 @@ nlohmann::json fly_case_study(const std::string& scenario_name, const std::vecto
 
 int run(const RunOptions& options) {
   std::vector<BesideRun> beside;
-  for (const std::string& spec : options.beside) beside.push_back(parse_beside(spec));
+  for (const std::string& spec : options.beside) {
+    beside.push_back(parse_beside(spec));
+    for (std::size_t i = 0; i + 1 < beside.size(); ++i)
+      if (beside[i].folder == beside.back().folder)
+        throw InputError("--beside: '" + spec + "' would be written where '" + beside[i].spec + "' is (beside/" +
+                         beside.back().folder + "); give each scenario once");
+  }
   // Every scenario is read before anything is flown, so that a bad one stops the run at once.
   io::load_scenario(options.scenario, overrides_of(options.sets));
   for (const BesideRun& b : beside) io::load_scenario(b.scenario, overrides_of(b.sets));
