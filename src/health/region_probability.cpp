@@ -1027,6 +1027,25 @@ WeightedNodes legendre_nodes(int level, double lo, double hi) {
   return out;
 }
 
+/// The disc (b_0 + s_0 z_0)^2 + (b_1 + s_1 z_1)^2 <= r^2 where Ruben's series cannot go (a disc
+/// concentrated near its circle, docs 3.7): settled by the design point's bounds, else by the rules
+/// turned to it (ball_design_hermite in two dimensions). Empty when neither answers.
+std::optional<double> disc_by_design_point(const ReducedBall& disc, double radius_squared, double tolerance) {
+  if (!(radius_squared > 0.0)) return 0.0;
+  const double radius = std::sqrt(radius_squared);
+  const ReducedBall unit{2, {disc.sigma[0] / radius, disc.sigma[1] / radius, 0.0},
+                         {disc.offset[0] / radius, disc.offset[1] / radius, 0.0}};
+  const std::optional<DesignPoint> design = design_point(unit);
+  if (!design) return std::nullopt;
+  const double d = design->distance * (1.0 - 1e-9);
+  const bool inside = std::hypot(unit.offset[0], unit.offset[1]) < 1.0;
+  if (inside && chi_square_upper_tail(2, d * d) <= tolerance) return 1.0;
+  if (!inside && normal_upper_tail(d) <= tolerance) return 0.0;
+  const std::optional<Estimate> rules = ball_design_hermite(unit, *design, tolerance);
+  if (!rules) return std::nullopt;
+  return std::clamp(rules->value, 0.0, 1.0);
+}
+
 /// Docs 3.7: a thin first coordinate (the smallest sigma) by one-dimensional rules, and at each of
 /// their nodes the disc left to the other two by disc_series, which the thin coordinate alone made
 /// slow or out of range in the three-dimensional series (its terms grow with
@@ -1037,20 +1056,21 @@ WeightedNodes legendre_nodes(int level, double lo, double hi) {
 /// part of the window that holds all but kCutMass x `tolerance` of the mass (the disc's probability
 /// is an entire function of its squared radius, so the integrand is smooth up to the cut). Two
 /// successive rules must agree to kHermiteAgreement x `tolerance`; the discs are summed to a
-/// hundredth of it. Empty when the series is out of range or no pair agrees.
-std::optional<Estimate> ball_thin_hermite(const ReducedBall& ball, double tolerance) {
+/// hundredth of it, by disc_series, or where that is out of range and `discs_by_design_point`
+/// disc by disc at their design points (slower: the first try, before the series in three
+/// dimensions, goes without). Empty when a disc finds no answer or no pair agrees.
+std::optional<Estimate> ball_thin_hermite(const ReducedBall& ball, double tolerance, bool discs_by_design_point) {
   if (ball.dims != 3) return std::nullopt;
   const double b = ball.offset[0], sigma = ball.sigma[0];
-  const double room = 1.0 - b * b;
-  if (!(room > 0.0)) return std::nullopt;
+  const double room = 1.0 - b * b;  // none: the mean beyond the cut, the rules over its near side
   constexpr std::array<int, 1> kFirst = {0};
-  const bool cut = mass_beyond_cut(ball, kFirst) > kCutMass * tolerance;
+  const bool cut = !(room > 0.0) || mass_beyond_cut(ball, kFirst) > kCutMass * tolerance;
   // The Legendre rules' window: the admissible z within +-w, P(|Z| > w) <= exp(-w^2 / 2) = kCutMass x tolerance.
   const double window = std::sqrt(-2.0 * std::log(kCutMass * tolerance));
   const double lo = std::max((-1.0 - b) / sigma, -window), hi = std::min((1.0 - b) / sigma, window);
+  if (!(lo < hi)) return std::nullopt;
   const ReducedBall disc{2, {ball.sigma[1], ball.sigma[2], 0.0}, {ball.offset[1], ball.offset[2], 0.0}};
-  const double slope = (std::abs(b) + 6.0 * sigma) * sigma / (std::sqrt(room) * ball.sigma[1]);
-  const int first = cut ? 0 : hermite_start_level(slope);
+  const int first = cut ? 0 : hermite_start_level((std::abs(b) + 6.0 * sigma) * sigma / (std::sqrt(room) * ball.sigma[1]));
   const int last = cut ? static_cast<int>(kLegendreLadder.size()) - 1 : 5;  // 48 or 16 points
   for (int level = first; level < last; ++level) {
     const WeightedNodes coarse = cut ? legendre_nodes(level, lo, hi) : hermite_nodes(level);
@@ -1062,8 +1082,14 @@ std::optional<Estimate> ball_thin_hermite(const ReducedBall& ball, double tolera
       radius_squared[k] = std::max(1.0 - x * x, 0.0);
     }
     if (!disc_series(disc, std::span(radius_squared.data(), count), 0.01 * tolerance,
-                     std::span(probability.data(), count)))
-      return std::nullopt;
+                     std::span(probability.data(), count))) {
+      if (!discs_by_design_point) return std::nullopt;
+      for (std::size_t k = 0; k < count; ++k) {  // out of the series' range: each disc on its own
+        const std::optional<double> p = disc_by_design_point(disc, radius_squared[k], 0.01 * tolerance);
+        if (!p) return std::nullopt;
+        probability[k] = *p;
+      }
+    }
     double q_coarse = 0.0, q_fine = 0.0;
     for (std::size_t k = 0; k < coarse.count; ++k) q_coarse += coarse.w[k] * probability[k];
     for (std::size_t k = 0; k < fine.count; ++k) q_fine += fine.w[k] * probability[coarse.count + k];
@@ -1408,7 +1434,7 @@ ProbabilityEstimate ball_estimate(const Vector3& mean, const Matrix3& cov, const
   }
 
   if (tolerance > 0.0 && ball.dims == 3 && ball.sigma[0] <= kThinRatio * ball.sigma[1] && ball.sigma[0] < kThinSigma)
-    if (const std::optional<Estimate> hermite = ball_thin_hermite(ball, tolerance))
+    if (const std::optional<Estimate> hermite = ball_thin_hermite(ball, tolerance, false))
       return make(hermite->value, hermite->error, ProbabilityMethod::gauss_hermite);
   // The reduced ball has radius 1: an absolute tolerance on P is one on the series.
   if (const std::optional<Estimate> series =
@@ -1421,20 +1447,16 @@ ProbabilityEstimate ball_estimate(const Vector3& mean, const Matrix3& cov, const
   const std::optional<DesignPoint> design = design_point(ball);
   if (design) {
     const double d = design->distance * (1.0 - 1e-9);
-    if (distance < 1.0) {
-      const double outside = chi_square_upper_tail(ball.dims, d * d);
-      if (outside <= settles_at_one) return make(1.0, outside, ProbabilityMethod::exact);
-    } else {
-      const double inside = normal_upper_tail(d);
-      if (inside <= settles_at_zero) return make(0.0, inside, ProbabilityMethod::exact);
-    }
+    const double bound = distance < 1.0 ? chi_square_upper_tail(ball.dims, d * d) : normal_upper_tail(d);
+    if (bound <= (distance < 1.0 ? settles_at_one : settles_at_zero))
+      return make(distance < 1.0 ? 1.0 : 0.0, bound, ProbabilityMethod::exact);
   }
   if (tolerance > 0.0) {
     if (const std::optional<Estimate> hermite = ball_hermite(ball, tolerance))
       return make(hermite->value, hermite->error, ProbabilityMethod::gauss_hermite);
     if (const std::optional<Estimate> hermite = design ? ball_design_hermite(ball, *design, tolerance) : std::nullopt)
       return make(hermite->value, hermite->error, ProbabilityMethod::gauss_hermite);
-    if (const std::optional<Estimate> hermite = ball_thin_hermite(ball, tolerance))
+    if (const std::optional<Estimate> hermite = ball_thin_hermite(ball, tolerance, true))
       return make(hermite->value, hermite->error, ProbabilityMethod::gauss_hermite);
     if (const std::optional<Estimate> hermite = ball_hermite_outer(ball, tolerance))
       return make(hermite->value, hermite->error, ProbabilityMethod::gauss_hermite);
