@@ -1270,13 +1270,19 @@ def at_a_glance(run, besides):
                 "The vehicle of the %s never leaves the set, yet its mean H is %s (lowest %s): H falls where "
                 "the estimate leaves the set or its spread reaches eps, so these drops are H's false alarms."
                 % (name(e), _fixed(mean_H[e], 3), _fixed(float(np.min(f["H"][f["ok"]])), 3)))
-        if f["outside"] > 0.0:
+        if f["outside"] > 0.0 and mean_H[e] - (1.0 - f["outside"]) >= 0.2:
             sentences.append(
                 "The vehicle of the %s is outside the set on %s of the steps (largest deviation %s m), yet its "
                 "mean H is %s: H is what the estimate believes, and where the estimate follows a faulty "
                 "reading the vehicle is flown away while H stays high (Reading, Sensitivity)."
                 % (name(e), _format_percent(f["outside"]), _format_number(f["largest_deviation"], 2),
                    _fixed(mean_H[e], 3)))
+        elif f["outside"] > 0.0:
+            sentences.append(
+                "The vehicle of the %s is outside the set on %s of the steps (largest deviation %s m); its mean H "
+                "is %s against %s of the steps inside, and H lies strictly between 0.01 and 0.99 on %s of them."
+                % (name(e), _format_percent(f["outside"]), _format_number(f["largest_deviation"], 2),
+                   _fixed(mean_H[e], 3), _format_percent(1.0 - f["outside"]), _format_percent(f["between"])))
     best = None
     for entry, other in besides:
         for e in other.estimators:

@@ -381,7 +381,10 @@ def test_flights_beside_are_compared_with_the_rule(tmp_path):
             "model, SCS): spread 12 % of eps") in html
     assert "Brier 0.1466 vs 0.2189" in html
     glance = html[html.index("Does H drop, and why?"):html.index("<h2>Summary</h2>")]  # the first screen
-    assert "The vehicle of the EKF (single model, SCS) is outside the set on 0.7 % of the steps" in glance
+    # 0.7 % outside while H is 0.73 on average: no overstatement is claimed
+    assert ("The vehicle of the EKF (single model, SCS) is outside the set on 0.7 % of the steps "
+            "(largest deviation 0.30 m); its mean H is 0.728 against 99.3 % of the steps inside") in glance
+    assert "H stays high" not in glance
     assert ("flown beside, on marginal health.eps=0.1, H of the EKF (single model, SCS) scores 0.1466 "
             "against the rule&#x27;s 0.2189") in glance
     # without beside runs there is no such section
