@@ -68,16 +68,22 @@ def shade_faults(ax, faults, t0, label=True):
 
 
 # The status table when summary.json has none ("statuses": id, name, title, colour).
-DEFAULT_STATUSES = [{"id": 1, "title": "healthy", "colour": "#2ca02c"},
-                    {"id": 2, "title": "GPS anomaly", "colour": "#9467bd"},
-                    {"id": 3, "title": "barometer anomaly", "colour": "#8c564b"},
-                    {"id": 4, "title": "compass anomaly", "colour": "#e377c2"}]
+DEFAULT_STATUSES = [{"id": 1, "name": "healthy", "title": "healthy", "colour": "#2ca02c"},
+                    {"id": 2, "name": "gps", "title": "GPS anomaly", "colour": "#9467bd"},
+                    {"id": 3, "name": "baro", "title": "barometer anomaly", "colour": "#8c564b"},
+                    {"id": 4, "name": "compass", "title": "compass anomaly", "colour": "#e377c2"}]
+
+
+def statuses_of(summary):
+    """summary.json's status table (its "statuses"), else the default four."""
+    statuses = summary.get("statuses")
+    if not isinstance(statuses, list) or not statuses:
+        return DEFAULT_STATUSES
+    return [s for s in statuses if isinstance(s, dict)]
 
 
 def status_table(summary):
-    statuses = summary.get("statuses")
-    if not isinstance(statuses, list) or not statuses:
-        statuses = DEFAULT_STATUSES
+    statuses = statuses_of(summary)
     return [str(s.get("title", s.get("name", "?"))) for s in statuses], \
         [str(s.get("colour", "#cccccc")) for s in statuses]
 
@@ -305,7 +311,7 @@ def report_css():
 def write_html(directory, summary):
     fractions = summary["time_fraction_recognised"]
     # In the status table's order (healthy, the sensors, out of envelope), "none" last, with colours.
-    table = [s for s in summary.get("statuses") or [] if isinstance(s, dict)]
+    table = list(statuses_of(summary))
     if isinstance(summary.get("out_of_envelope"), dict):
         table.append(summary["out_of_envelope"])
     table.append({"name": "none", "title": "no status above the threshold", "colour": "#ffffff"})

@@ -1290,13 +1290,18 @@ def at_a_glance(run, besides):
             brier, rule = em.get("brier"), em.get("brier_threshold")
             if _is_number(brier) and _is_number(rule) and (best is None or rule - brier > best[0]):
                 best = (rule - brier, entry, other, e, brier, rule)
-    if best is not None and best[0] > max(TIE_BRIER, 0.05 * best[5]):
+    if best is not None and h_beats_rule(best[4], best[5]):
         _, entry, other, e, brier, rule = best
         sentences.append("Where the estimated spread is a sizeable share of eps, H is graded and says more than "
                          "the 0/1 rule: flown beside, on %s, H of the %s scores %s against the rule's %s "
                          "(section \u201cWhere H and the 0/1 rule differ\u201d)."
                          % (entry.get("spec"), other.display_name(e), _fixed(brier, 4), _fixed(rule, 4)))
     return sentences
+
+
+def h_beats_rule(brier, rule):
+    """H "differs" from the 0/1 rule: it scores at least 5 % better (and by more than the tie)."""
+    return rule - brier > max(TIE_BRIER, 0.05 * rule)
 
 
 def beside_runs(run):
@@ -1320,16 +1325,14 @@ def beside_section(run, besides, figures_drawn=True):
     or 1 and they agree."""
     if not besides:
         return ""
-    rows, gains = [], []
+    rows = []  # (entry, run beside, estimator, h_facts, Brier H, Brier 0/1)
     for entry, other in besides:
         for e in other.estimators:
             f = h_facts(other, e)
             em = other.estimator_metrics(e)
             brier, rule = em.get("brier"), em.get("brier_threshold")
-            if f is None or not (_is_number(brier) and _is_number(rule)):
-                continue
-            rows.append((entry, other, e, f, brier, rule))
-            gains.append((rule - brier, entry, other, e, f, brier, rule))
+            if f is not None and _is_number(brier) and _is_number(rule):
+                rows.append((entry, other, e, f, brier, rule))
     out = ["<p>The case study cannot show what H adds: its vehicles stay inside the set. Beside it, "
            "the same estimators on other scenarios (<code>copterhealth run --beside</code>), each with "
            "its own report:</p>",
@@ -1338,7 +1341,7 @@ def beside_section(run, besides, figures_drawn=True):
            "<th>Steps with 0.01 &lt; H &lt; 0.99</th><th>Brier H</th><th>Brier 0/1 rule</th></tr>"]
     for entry, other, e, f, brier, rule in rows:
         link = '<a href="%s/report.html">%s</a>' % (_e(entry["folder"]), _e(entry.get("spec", "")))
-        better = rule - brier > max(TIE_BRIER, 0.05 * rule)
+        better = h_beats_rule(brier, rule)
         out.append("<tr><td class=\"name\">%s</td>%s%s%s%s%s%s%s</tr>" % (
             link, _cell(_short(f["eps"])), _estimator_cell(other, e), _cell(_format_percent(f["outside"], 2)),
             _cell(_format_percent(f["median_spread"] / f["eps"], 0)), _cell(_format_percent(f["between"])),
@@ -1348,30 +1351,29 @@ def beside_section(run, besides, figures_drawn=True):
                'Bold: H scores at least 5 %% better than the 0/1 rule (and by more than %s).</p>'
                % _fixed(TIE_BRIER, 4))
     sentences = []
-    # H "differs" from the rule when it scores at least 5 % better than it (and by more than the tie).
-    differs = lambda g: g[0] > max(TIE_BRIER, 0.05 * g[6])
-    agree = [g for g in gains if not differs(g) and g[4]["outside"] > 0.0]
+    agree = [r for r in rows if not h_beats_rule(r[4], r[5]) and r[3]["outside"] > 0.0]
     if agree:
         sentences.append("Where the spread is a small share of eps, H is itself 0 or 1 almost everywhere "
                          "and scores as the 0/1 rule does, although the vehicle leaves the set: %s."
                          % "; ".join("%s, %s: outside on %s, spread %s of eps, Brier %s vs %s"
-                                     % (g[1].get("spec"), g[2].display_name(g[3]), _format_percent(g[4]["outside"], 2),
-                                        _format_percent(g[4]["median_spread"] / g[4]["eps"], 0),
-                                        _fixed(g[5], 4), _fixed(g[6], 4)) for g in agree))
-    differ = [g for g in gains if differs(g)]
+                                     % (entry.get("spec"), other.display_name(e), _format_percent(f["outside"], 2),
+                                        _format_percent(f["median_spread"] / f["eps"], 0),
+                                        _fixed(brier, 4), _fixed(rule, 4))
+                                     for entry, other, e, f, brier, rule in agree))
+    differ = [r for r in rows if h_beats_rule(r[4], r[5])]
     if differ:
         sentences.append("Where the spread is a sizeable share of eps, H is graded and scores better than "
                          "the 0/1 rule: %s."
                          % "; ".join("%s, %s: spread %s of eps, H between 0.01 and 0.99 on %s of the "
                                      "steps, Brier %s vs %s"
-                                     % (g[1].get("spec"), g[2].display_name(g[3]),
-                                        _format_percent(g[4]["median_spread"] / g[4]["eps"], 0),
-                                        _format_percent(g[4]["between"]), _fixed(g[5], 4), _fixed(g[6], 4))
-                                     for g in differ))
+                                     % (entry.get("spec"), other.display_name(e),
+                                        _format_percent(f["median_spread"] / f["eps"], 0),
+                                        _format_percent(f["between"]), _fixed(brier, 4), _fixed(rule, 4))
+                                     for entry, other, e, f, brier, rule in differ))
     if sentences:
         out.append('<ul class="reading">%s</ul>' % "".join("<li>%s</li>" % _e(x) for x in sentences))
     if differ and figures_drawn:
-        _, entry, other, e, f, brier, rule = max(differ, key=lambda g: g[0])
+        entry = max(differ, key=lambda r: r[5] - r[4])[0]
         for name, caption in (("fig11_health_degree_modified_imm.png", "H of the modified IMM"),
                               ("reliability_diagram.png", "Reliability of H and of the 0/1 rule")):
             path = "%s/figures/%s" % (entry["folder"], name)
