@@ -69,11 +69,12 @@ BesideRun parse_beside(const std::string& spec) {
   return beside;
 }
 
-/// Flies `scenario` once per case-study estimator into `out` (flight.csv and interval_health.csv
-/// per estimator, scenario.yaml, metrics.json) and prints the summary table.
-nlohmann::json fly_case_study(const std::string& scenario_name, const std::vector<std::string>& sets,
-                              std::optional<std::uint64_t> seed_option, const std::filesystem::path& out) {
-  const multicopter::Scenario scenario = io::load_scenario(scenario_name, overrides_of(sets));
+/// Flies `scenario` (read from `scenario_name` with the overrides `sets`, whose text goes to
+/// scenario.yaml) once per case-study estimator into `out` (flight.csv and interval_health.csv per
+/// estimator, scenario.yaml) and prints the summary table; returns the metrics.json document.
+nlohmann::json fly_case_study(const multicopter::Scenario& scenario, const std::string& scenario_name,
+                              const std::vector<std::string>& sets, std::optional<std::uint64_t> seed_option,
+                              const std::filesystem::path& out) {
   const std::uint64_t seed = seed_option.value_or(scenario.seed);
   std::fprintf(stderr, "copterhealth run: scenario %s, seed %llu, %ld steps, output in %s\n", scenario.name.c_str(),
                static_cast<unsigned long long>(seed), scenario.step_count(), out.string().c_str());
@@ -123,19 +124,21 @@ int run(const RunOptions& options) {
                          beside.back().folder + "); give each scenario once");
   }
   // Every scenario is read before anything is flown, so that a bad one stops the run at once.
-  io::load_scenario(options.scenario, overrides_of(options.sets));
-  for (const BesideRun& b : beside) io::load_scenario(b.scenario, overrides_of(b.sets));
+  const multicopter::Scenario scenario = io::load_scenario(options.scenario, overrides_of(options.sets));
+  std::vector<multicopter::Scenario> beside_scenarios;
+  for (const BesideRun& b : beside) beside_scenarios.push_back(io::load_scenario(b.scenario, overrides_of(b.sets)));
 
   // Written into a directory of its own, put in place of --out when complete (docs/robustness.md).
   io::OutputDirectory output(options.out);
   const std::filesystem::path& out = output.path();
-  nlohmann::json metrics = fly_case_study(options.scenario, options.sets, options.seed, out);
+  nlohmann::json metrics = fly_case_study(scenario, options.scenario, options.sets, options.seed, out);
   bool report = false;
-  for (const BesideRun& b : beside) {
+  for (std::size_t i = 0; i < beside.size(); ++i) {
+    const BesideRun& b = beside[i];
     const std::filesystem::path folder = std::filesystem::path("beside") / b.folder;
     std::printf("\nbeside: %s\n", b.spec.c_str());
     io::write_json_file((out / folder / "metrics.json").string(),
-                        fly_case_study(b.scenario, b.sets, std::nullopt, out / folder));
+                        fly_case_study(beside_scenarios[i], b.scenario, b.sets, std::nullopt, out / folder));
     metrics["beside"].push_back({{"spec", b.spec}, {"scenario", b.scenario}, {"set", b.sets},
                                  {"folder", folder.generic_string()}});
     if (options.figures) make_figures_and_report((out / folder).string());

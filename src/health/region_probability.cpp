@@ -426,6 +426,9 @@ constexpr double kHermiteAgreement = 0.1;
 // the wrong value (docs 3.7).
 constexpr double kCutMass = 1e-2;
 
+// The first (thinnest) coordinate alone, for mass_beyond_cut.
+constexpr std::array<int, 1> kFirstCoordinate = {0};
+
 /// An upper bound on P(sum_j x_j^2 >= 1) over the given coordinates (x_j = b_j + sigma_j z_j):
 /// the cut is at least 1 - |b| away, and |sigma z| <= sigma_max |z|, so the bound is the
 /// chi-square (2 degrees of freedom, which bounds 1 too) tail exp(-((1 - |b|) / sigma_max)^2 / 2).
@@ -635,6 +638,15 @@ std::optional<DesignPoint> design_point(const ReducedBall& ball) {
   return point;
 }
 
+/// Docs 3.4: the design point's rigorous bound, with d its Mahalanobis distance taken 1e-9 short
+/// (for the root's last digits). For a mean inside, the ball holds the Mahalanobis ball of radius d
+/// about the mean: 1 - P <= P(chi^2_dims > d^2). Outside, the ball lies beyond the tangent plane at
+/// the design point: P <= Phi(-d).
+double design_point_bound(const DesignPoint& design, int dims, bool inside) {
+  const double d = design.distance * (1.0 - 1e-9);
+  return inside ? chi_square_upper_tail(dims, d * d) : normal_upper_tail(d);
+}
+
 /// Docs 3.7: the ball probability by Gauss-Hermite rules in standardised coordinates turned so
 /// that the inner one runs along the design point's direction e (design_point): x = b +
 /// sigma (t e + u_1 p + u_2 q), the inner t exactly (|x|^2 <= 1 is an interval of t, the roots of a
@@ -703,8 +715,7 @@ std::optional<Estimate> ball_design_hermite(const ReducedBall& ball, const Desig
 /// that crosses the mass of the second coordinate, where the full rule cannot converge. Taken
 /// as soon as two successive rules agree to kHermiteAgreement x `tolerance`; empty otherwise.
 std::optional<Estimate> ball_hermite_outer(const ReducedBall& ball, double tolerance) {
-  constexpr std::array<int, 1> kFirst = {0};
-  if (ball.dims != 3 || mass_beyond_cut(ball, kFirst) > kCutMass * tolerance) return std::nullopt;
+  if (ball.dims != 3 || mass_beyond_cut(ball, kFirstCoordinate) > kCutMass * tolerance) return std::nullopt;
   double slack = 1.0;
   for (int i = 0; i < 3; ++i) slack -= ball.offset[i] * ball.offset[i];
   const double b = ball.offset[0], sigma = ball.sigma[0];
@@ -1000,29 +1011,15 @@ const std::array<QuadratureRule, kLegendreLadder.size()> kLegendreRules = [] {
   return rules;
 }();
 
-/// Nodes z and weights w with sum_k w_k f(z_k) ~ E f(Z), Z ~ N(0, 1): at most kMaxRadii of them.
-struct WeightedNodes {
-  std::array<double, kMaxRadii> z{}, w{};
-  std::size_t count = 0;
-};
-
-/// A Gauss-Hermite rule as WeightedNodes.
-WeightedNodes hermite_nodes(int level) {
-  const QuadratureRule& rule = hermite_rule(level);
-  WeightedNodes out;
-  for (std::size_t k = 0; k < rule.count; ++k) out.z[out.count] = rule.nodes[k], out.w[out.count++] = rule.weights[k];
-  return out;
-}
-
-/// A Gauss-Legendre rule on [lo, hi] for the standard normal density (its weights times phi).
-WeightedNodes legendre_nodes(int level, double lo, double hi) {
+/// A Gauss-Legendre rule on [lo, hi] for the standard normal density (its weights times phi), so
+/// that, as a Gauss-Hermite rule, sum_k weights[k] f(nodes[k]) ~ E f(Z) over [lo, hi].
+QuadratureRule legendre_rule(int level, double lo, double hi) {
   const QuadratureRule& rule = kLegendreRules[static_cast<std::size_t>(level)];
   const double middle = 0.5 * (lo + hi), half = 0.5 * (hi - lo);
-  WeightedNodes out;
-  for (std::size_t k = 0; k < rule.count; ++k) {
-    out.z[out.count] = middle + half * rule.nodes[k];
-    out.w[out.count] = half * rule.weights[k] * normal_density(out.z[out.count]);
-    ++out.count;
+  QuadratureRule out;
+  for (; out.count < rule.count; ++out.count) {
+    out.nodes[out.count] = middle + half * rule.nodes[out.count];
+    out.weights[out.count] = half * rule.weights[out.count] * normal_density(out.nodes[out.count]);
   }
   return out;
 }
@@ -1037,10 +1034,8 @@ std::optional<double> disc_by_design_point(const ReducedBall& disc, double radiu
                          {disc.offset[0] / radius, disc.offset[1] / radius, 0.0}};
   const std::optional<DesignPoint> design = design_point(unit);
   if (!design) return std::nullopt;
-  const double d = design->distance * (1.0 - 1e-9);
   const bool inside = std::hypot(unit.offset[0], unit.offset[1]) < 1.0;
-  if (inside && chi_square_upper_tail(2, d * d) <= tolerance) return 1.0;
-  if (!inside && normal_upper_tail(d) <= tolerance) return 0.0;
+  if (design_point_bound(*design, 2, inside) <= tolerance) return inside ? 1.0 : 0.0;
   const std::optional<Estimate> rules = ball_design_hermite(unit, *design, tolerance);
   if (!rules) return std::nullopt;
   return std::clamp(rules->value, 0.0, 1.0);
@@ -1063,22 +1058,22 @@ std::optional<Estimate> ball_thin_hermite(const ReducedBall& ball, double tolera
   if (ball.dims != 3) return std::nullopt;
   const double b = ball.offset[0], sigma = ball.sigma[0];
   const double room = 1.0 - b * b;  // none: the mean beyond the cut, the rules over its near side
-  constexpr std::array<int, 1> kFirst = {0};
-  const bool cut = !(room > 0.0) || mass_beyond_cut(ball, kFirst) > kCutMass * tolerance;
+  const bool cut = !(room > 0.0) || mass_beyond_cut(ball, kFirstCoordinate) > kCutMass * tolerance;
   // The Legendre rules' window: the admissible z within +-w, P(|Z| > w) <= exp(-w^2 / 2) = kCutMass x tolerance.
   const double window = std::sqrt(-2.0 * std::log(kCutMass * tolerance));
   const double lo = std::max((-1.0 - b) / sigma, -window), hi = std::min((1.0 - b) / sigma, window);
   if (!(lo < hi)) return std::nullopt;
   const ReducedBall disc{2, {ball.sigma[1], ball.sigma[2], 0.0}, {ball.offset[1], ball.offset[2], 0.0}};
-  const int first = cut ? 0 : hermite_start_level((std::abs(b) + 6.0 * sigma) * sigma / (std::sqrt(room) * ball.sigma[1]));
+  const int first =
+      cut ? 0 : hermite_start_level((std::abs(b) + 6.0 * sigma) * sigma / (std::sqrt(room) * ball.sigma[1]));
   const int last = cut ? static_cast<int>(kLegendreLadder.size()) - 1 : 5;  // 48 or 16 points
   for (int level = first; level < last; ++level) {
-    const WeightedNodes coarse = cut ? legendre_nodes(level, lo, hi) : hermite_nodes(level);
-    const WeightedNodes fine = cut ? legendre_nodes(level + 1, lo, hi) : hermite_nodes(level + 1);
+    const QuadratureRule coarse = cut ? legendre_rule(level, lo, hi) : hermite_rule(level);
+    const QuadratureRule fine = cut ? legendre_rule(level + 1, lo, hi) : hermite_rule(level + 1);
     std::array<double, kMaxRadii> radius_squared{}, probability{};
     const std::size_t count = coarse.count + fine.count;
     for (std::size_t k = 0; k < count; ++k) {
-      const double x = b + sigma * (k < coarse.count ? coarse.z[k] : fine.z[k - coarse.count]);
+      const double x = b + sigma * (k < coarse.count ? coarse.nodes[k] : fine.nodes[k - coarse.count]);
       radius_squared[k] = std::max(1.0 - x * x, 0.0);
     }
     if (!disc_series(disc, std::span(radius_squared.data(), count), 0.01 * tolerance,
@@ -1091,8 +1086,8 @@ std::optional<Estimate> ball_thin_hermite(const ReducedBall& ball, double tolera
       }
     }
     double q_coarse = 0.0, q_fine = 0.0;
-    for (std::size_t k = 0; k < coarse.count; ++k) q_coarse += coarse.w[k] * probability[k];
-    for (std::size_t k = 0; k < fine.count; ++k) q_fine += fine.w[k] * probability[coarse.count + k];
+    for (std::size_t k = 0; k < coarse.count; ++k) q_coarse += coarse.weights[k] * probability[k];
+    for (std::size_t k = 0; k < fine.count; ++k) q_fine += fine.weights[k] * probability[coarse.count + k];
     if (std::abs(q_fine - q_coarse) <= kHermiteAgreement * tolerance)
       return Estimate{q_fine, std::abs(q_fine - q_coarse)};
   }
@@ -1440,16 +1435,13 @@ ProbabilityEstimate ball_estimate(const Vector3& mean, const Matrix3& cov, const
   if (const std::optional<Estimate> series =
           ball.dims == 2 ? ruben_series<2>(ball, tolerance) : ruben_series<3>(ball, tolerance))
     return make(series->value, series->error, ProbabilityMethod::ruben_series);
-  // The design point's bounds (docs 3.4): the Mahalanobis distance d from the mean to the sphere.
-  // Outside, the ball lies beyond the tangent plane at the design point: P <= Phi(-d). Inside, the
-  // ball holds the Mahalanobis ball of radius d about the mean: 1 - P <= P(chi^2_n > d^2). d is
-  // taken 1e-9 short, for the root's last digits.
+  // The design point's bounds (docs 3.4), where the series does not answer.
   const std::optional<DesignPoint> design = design_point(ball);
   if (design) {
-    const double d = design->distance * (1.0 - 1e-9);
-    const double bound = distance < 1.0 ? chi_square_upper_tail(ball.dims, d * d) : normal_upper_tail(d);
-    if (bound <= (distance < 1.0 ? settles_at_one : settles_at_zero))
-      return make(distance < 1.0 ? 1.0 : 0.0, bound, ProbabilityMethod::exact);
+    const bool inside = distance < 1.0;
+    const double bound = design_point_bound(*design, ball.dims, inside);
+    if (bound <= (inside ? settles_at_one : settles_at_zero))
+      return make(inside ? 1.0 : 0.0, bound, ProbabilityMethod::exact);
   }
   if (tolerance > 0.0) {
     if (const std::optional<Estimate> hermite = ball_hermite(ball, tolerance))
