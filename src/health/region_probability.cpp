@@ -171,7 +171,8 @@ Estimate gauss_kronrod(F& f, double a, double b) {
 /// halved until the total meets the tolerance or kMaxSegments are in use (bounded cost, and
 /// no heap: the segments live on the stack).
 template <class F>
-Estimate adaptive_gauss_kronrod(F& f, double a, double b, double absolute_tolerance) {
+Estimate adaptive_gauss_kronrod(F& f, double a, double b, double absolute_tolerance,
+                               double relative_tolerance = kQuadratureTolerance) {
   struct Segment {
     double a, b;
     Estimate estimate;
@@ -181,7 +182,7 @@ Estimate adaptive_gauss_kronrod(F& f, double a, double b, double absolute_tolera
   std::size_t count = 1;
   Estimate total = segments[0].estimate;
   while (count < segments.size() &&
-         total.error > std::max(absolute_tolerance, kQuadratureTolerance * total.value)) {
+         total.error > std::max(absolute_tolerance, relative_tolerance * total.value)) {
     std::size_t worst = 0;
     for (std::size_t i = 1; i < count; ++i)
       if (segments[i].estimate.error > segments[worst].estimate.error) worst = i;
@@ -205,10 +206,11 @@ Estimate adaptive_gauss_kronrod(F& f, double a, double b, double absolute_tolera
 /// so the window mode +- kWindow is integrated first and each side beyond it only while its
 /// remaining tail, at most f(e) sqrt(pi/2), is not negligible. `breaks` are points where g is
 /// not analytic (kinks); `vanishing_ends`: g vanishes like a square root at lo and hi, which
-/// the substitution z = end -+ h w^2 makes analytic.
+/// the substitution z = end -+ h w^2 makes analytic. `relative_tolerance`: the accuracy asked,
+/// relative to the integral.
 template <class F>
 Estimate integrate_log_concave(F& f, double lo, double hi, double mode, std::span<const double> breaks,
-                               bool vanishing_ends) {
+                               bool vanishing_ends, double relative_tolerance = kQuadratureTolerance) {
   if (!(lo < hi)) return {};
   mode = std::clamp(mode, lo, hi);
   const double window_lo = std::max(lo, mode - kWindow), window_hi = std::min(hi, mode + kWindow);
@@ -228,13 +230,13 @@ Estimate integrate_log_concave(F& f, double lo, double hi, double mode, std::spa
     const double a = cuts[i], b = cuts[i + 1], length = b - a;
     if (vanishing_ends && i == 0) {
       auto substituted = [&](double w) { return f(a + length * w * w) * 2.0 * length * w; };
-      return adaptive_gauss_kronrod(substituted, 0.0, 1.0, absolute_tolerance);
+      return adaptive_gauss_kronrod(substituted, 0.0, 1.0, absolute_tolerance, relative_tolerance);
     }
     if (vanishing_ends && i == pieces - 1) {
       auto substituted = [&](double w) { return f(b - length * w * w) * 2.0 * length * w; };
-      return adaptive_gauss_kronrod(substituted, 0.0, 1.0, absolute_tolerance);
+      return adaptive_gauss_kronrod(substituted, 0.0, 1.0, absolute_tolerance, relative_tolerance);
     }
-    return adaptive_gauss_kronrod(f, a, b, absolute_tolerance);
+    return adaptive_gauss_kronrod(f, a, b, absolute_tolerance, relative_tolerance);
   };
 
   Estimate total;
@@ -257,12 +259,12 @@ Estimate integrate_log_concave(F& f, double lo, double hi, double mode, std::spa
       if (cuts[edge] == lo || cuts[edge] == hi) return;
       const double f_edge = f(cuts[edge]);
       const double tail_bound = f_edge * kSqrtHalfPi;
-      if (f_edge <= f_previous && tail_bound <= kQuadratureTolerance * total.value) {
+      if (f_edge <= f_previous && tail_bound <= relative_tolerance * total.value) {
         total.error += tail_bound;
         return;
       }
       f_previous = f_edge;
-      add(integrate_piece(step > 0 ? edge : edge - 1, kQuadratureTolerance * total.value));
+      add(integrate_piece(step > 0 ? edge : edge - 1, relative_tolerance * total.value));
       edge = step > 0 ? edge + 1 : edge - 1;
     }
   };
@@ -330,8 +332,9 @@ double section_mode(const ReducedBall& ball, int first, double slack) {
 
 /// Docs section 3.3: nested quadrature over z_0 (.. z_{dims-2}), erfc in the innermost
 /// coordinate (the largest sigma). `slack` = 1 - sum over the remaining coordinates of b_i^2
-/// minus what the outer coordinates used.
-Estimate ball_quadrature(const ReducedBall& ball, int coordinate, double slack) {
+/// minus what the outer coordinates used; each level to `relative_tolerance` of its integral.
+Estimate ball_quadrature(const ReducedBall& ball, int coordinate, double slack,
+                         double relative_tolerance = kQuadratureTolerance) {
   const double b = ball.offset[coordinate], sigma = ball.sigma[coordinate];
   // y_j^2 may use the radius^2 left by the outer coordinates: slack + sum_{i>=j} b_i^2.
   double later_offsets_squared = 0.0;
@@ -341,12 +344,12 @@ Estimate ball_quadrature(const ReducedBall& ball, int coordinate, double slack) 
   double worst_inner_error = 0.0;  // relative
   auto integrand = [&](double z) {
     const double inner_slack = slack - sigma * z * (2.0 * b + sigma * z);
-    const Estimate inner = ball_quadrature(ball, coordinate + 1, inner_slack);
+    const Estimate inner = ball_quadrature(ball, coordinate + 1, inner_slack, relative_tolerance);
     if (inner.value > 0.0) worst_inner_error = std::max(worst_inner_error, inner.error / inner.value);
     return normal_density(z) * inner.value;
   };
   Estimate result = integrate_log_concave(integrand, range.lo, range.hi,
-                                          section_mode(ball, coordinate, slack), {}, true);
+                                          section_mode(ball, coordinate, slack), {}, true, relative_tolerance);
   result.error += worst_inner_error * result.value;
   return result;
 }
@@ -425,6 +428,10 @@ constexpr double kHermiteAgreement = 0.1;
 // with no node beyond the cut follows the integrand's analytic continuation there, and converges to
 // the wrong value (docs 3.7).
 constexpr double kCutMass = 1e-2;
+
+/// The half-width w of the window of a standard normal coordinate that holds all but kCutMass x
+/// `tolerance` of its mass: P(|Z| > w) <= exp(-w^2 / 2) = kCutMass x tolerance.
+double cut_window(double tolerance) { return std::sqrt(-2.0 * std::log(kCutMass * tolerance)); }
 
 // The first (thinnest) coordinate alone, for mass_beyond_cut.
 constexpr std::array<int, 1> kFirstCoordinate = {0};
@@ -719,12 +726,13 @@ std::optional<Estimate> ball_hermite_outer(const ReducedBall& ball, double toler
   double slack = 1.0;
   for (int i = 0; i < 3; ++i) slack -= ball.offset[i] * ball.offset[i];
   const double b = ball.offset[0], sigma = ball.sigma[0];
+  const double inner = std::max(kQuadratureTolerance, 0.01 * tolerance);  // far below the rules' agreement
   auto sum = [&](const QuadratureRule& rule) {
     double total = 0.0;
     for (std::size_t k = 0; k < rule.count; ++k) {
       const double z = rule.nodes[k], x = b + sigma * z;
       if (!(x * x < 1.0)) return std::numeric_limits<double>::quiet_NaN();  // cut off: as ball_hermite_sum
-      total += rule.weights[k] * ball_quadrature(ball, 1, slack - sigma * z * (2.0 * b + sigma * z)).value;
+      total += rule.weights[k] * ball_quadrature(ball, 1, slack - sigma * z * (2.0 * b + sigma * z), inner).value;
     }
     return total;
   };
@@ -1059,8 +1067,8 @@ std::optional<Estimate> ball_thin_hermite(const ReducedBall& ball, double tolera
   const double b = ball.offset[0], sigma = ball.sigma[0];
   const double room = 1.0 - b * b;  // none: the mean beyond the cut, the rules over its near side
   const bool cut = !(room > 0.0) || mass_beyond_cut(ball, kFirstCoordinate) > kCutMass * tolerance;
-  // The Legendre rules' window: the admissible z within +-w, P(|Z| > w) <= exp(-w^2 / 2) = kCutMass x tolerance.
-  const double window = std::sqrt(-2.0 * std::log(kCutMass * tolerance));
+  // The Legendre rules' window: the admissible z within it.
+  const double window = cut_window(tolerance);
   const double lo = std::max((-1.0 - b) / sigma, -window), hi = std::min((1.0 - b) / sigma, window);
   if (!(lo < hi)) return std::nullopt;
   const ReducedBall disc{2, {ball.sigma[1], ball.sigma[2], 0.0}, {ball.offset[1], ball.offset[2], 0.0}};
@@ -1257,6 +1265,83 @@ Estimate box_sequential(const Matrix3& L, const Vector3& d) {
 // fraction of the marginal S_ii; nearer singular, the whitened polytope (docs section 4).
 constexpr double kSequentialConditioning = 1e-4;
 
+/// z in `range` with lo < slope z < hi (all z when slope is 0 and lo < 0 < hi, none when not).
+Range restrict(Range range, double slope, double lo, double hi) {
+  if (slope == 0.0) return lo < 0.0 && 0.0 < hi ? range : Range{};
+  const double a = lo / slope, b = hi / slope;
+  return {std::max(range.lo, std::min(a, b)), std::min(range.hi, std::max(a, b))};
+}
+
+/// Docs section 4, flights only: the sequential form by tensor Gauss-Legendre rules of 16, 24, 32
+/// and 48 points in z_0 and z_1. Each coordinate's range is cut to the window |z| <= w that holds all
+/// but kCutMass x `tolerance` of its mass, and to where the levels inside it keep a range of their own
+/// in their windows: a coordinate that moves an inner interval steeply (a thin direction oblique to
+/// the axes) then spans only the narrow band where the inner probability changes, not its whole
+/// window. The ranges come from pairs of faces, so the integrands are analytic on them. Two
+/// successive rules must agree to kHermiteAgreement x `tolerance`; empty when none do, and the full
+/// computation answers.
+std::optional<Estimate> box_legendre(const Matrix3& L, const Vector3& d, double tolerance) {
+  const double w = cut_window(tolerance);
+  // The shift s_i = sum_{j<i} L_ij z_j that keeps level i's interval |d_i + s_i + L_ii z_i| <= 1
+  // within reach of its window: -1 - d_i - w L_ii < s_i < 1 - d_i + w L_ii.
+  auto reach = [&](int i) { return Range{-1.0 - d[i] - w * L(i, i), 1.0 - d[i] + w * L(i, i)}; };
+  auto own = [&](int i, double shift) {  // z_i with |d_i + shift + L_ii z_i| <= 1, in the window
+    return Range{std::max((-1.0 - d[i] - shift) / L(i, i), -w), std::min((1.0 - d[i] - shift) / L(i, i), w)};
+  };
+  const Range reach1 = reach(1), reach2 = reach(2);
+  Range r0 = restrict(own(0, 0.0), L(1, 0), reach1.lo, reach1.hi);
+  const double spread2 = std::abs(L(2, 1)) * w;  // what z_1 in its window can add to s_2
+  r0 = restrict(r0, L(2, 0), reach2.lo - spread2, reach2.hi + spread2);
+  if (!(r0.lo < r0.hi)) return Estimate{0.0, 0.0};
+  // Where an inner interval's end crosses the edge of its window, the inner probability turns
+  // between 0 and its plateau: the pieces between such points are integrated one by one.
+  auto crossings = [&](int i, double base, double slope) {  // z with (+-1 - d_i - base - slope z) / L_ii = +-w
+    std::array<double, 4> at{};
+    for (int k = 0; k < 4; ++k) at[k] = ((k < 2 ? 1.0 : -1.0) - d[i] - base - (k % 2 ? w : -w) * L(i, i)) / slope;
+    return at;
+  };
+  auto composite = [&](int level, Range range, std::span<const double> breaks, auto&& f) {
+    // The slots no break fills stay at range.hi, where they close no piece.
+    std::array<double, 10> cuts;
+    cuts.fill(range.hi);
+    cuts[0] = range.lo;
+    std::size_t count = 1;
+    for (const double cut : breaks)
+      if (cut > range.lo && cut < range.hi && count + 1 < cuts.size()) cuts[count++] = cut;
+    std::sort(cuts.begin(), cuts.end());
+    double total = 0.0;
+    for (std::size_t piece = 0; piece + 1 < cuts.size() && cuts[piece] < range.hi; ++piece) {
+      const QuadratureRule rule = legendre_rule(level, cuts[piece], cuts[piece + 1]);
+      for (std::size_t k = 0; k < rule.count; ++k) total += rule.weights[k] * f(rule.nodes[k]);
+    }
+    return total;
+  };
+  // z_0 turns level 1's interval directly, and the innermost one through L_20 (taken at z_1 = 0).
+  std::array<double, 8> breaks0{};
+  std::size_t break_count = 0;
+  for (const int i : {1, 2})
+    if (L(i, 0) != 0.0)
+      for (const double cut : crossings(i, 0.0, L(i, 0))) breaks0[break_count++] = cut;
+  auto sum = [&](int level) {
+    return composite(level, r0, std::span<const double>(breaks0.data(), break_count), [&](double z0) {
+      const Range r1 = restrict(own(1, L(1, 0) * z0), L(2, 1), reach2.lo - L(2, 0) * z0, reach2.hi - L(2, 0) * z0);
+      if (!(r1.lo < r1.hi)) return 0.0;
+      const std::array<double, 4> breaks1 = crossings(2, L(2, 0) * z0, L(2, 1));
+      return composite(level, r1, std::span<const double>(breaks1.data(), L(2, 1) != 0.0 ? 4 : 0), [&](double z1) {
+        const double shift = L(2, 0) * z0 + L(2, 1) * z1;
+        return normal_interval((-1.0 - d[2] - shift) / L(2, 2), (1.0 - d[2] - shift) / L(2, 2));
+      });
+    });
+  };
+  double coarse = sum(0);
+  for (int level = 1; level < static_cast<int>(kLegendreLadder.size()); ++level) {
+    const double fine = sum(level);
+    if (std::abs(fine - coarse) <= kHermiteAgreement * tolerance) return Estimate{fine, std::abs(fine - coarse)};
+    coarse = fine;
+  }
+  return std::nullopt;
+}
+
 // ---------------------------------------------------------------------------------------
 // 5. Arguments and the principal axes
 // ---------------------------------------------------------------------------------------
@@ -1300,6 +1385,13 @@ PrincipalAxes principal_axes(const char* function, const Vector3& mean, const Ma
   for (int i = 0; i < 3; ++i)
     if (variance[i] <= kNegligibleVarianceRatio * largest) variance[i] = 0.0;
   return {variance, solver.eigenvectors(), (mean - center) / eps};
+}
+
+/// The largest bound on 1 - P (or on P) that settles P at 1 (or at 0): the tolerance, or at full
+/// accuracy (tolerance 0) half an ulp of 1 (or half the least subnormal).
+double settles_at_one_within(double tolerance) { return std::max(0.5 * 0.5 * kEpsilon, tolerance); }
+double settles_at_zero_within(double tolerance) {
+  return std::max(0.5 * std::numeric_limits<double>::denorm_min(), tolerance);
 }
 
 ProbabilityEstimate make(double probability, double error, ProbabilityMethod method) {
@@ -1351,6 +1443,7 @@ std::string_view to_string(ProbabilityMethod method) {
     case ProbabilityMethod::exact: return "exact";
     case ProbabilityMethod::ruben_series: return "ruben-series";
     case ProbabilityMethod::nested_quadrature: return "nested-quadrature";
+    case ProbabilityMethod::gauss_legendre: return "gauss-legendre";
     case ProbabilityMethod::gauss_hermite: return "gauss-hermite";
   }
   return "?";
@@ -1364,8 +1457,7 @@ namespace {
 ProbabilityEstimate ball_estimate(const Vector3& mean, const Matrix3& cov, const Vector3& center, double eps,
                                   double tolerance) {
   check_arguments("ball_probability", mean, cov, center, eps);
-  const double settles_at_one = std::max(0.5 * 0.5 * kEpsilon, tolerance);
-  const double settles_at_zero = std::max(0.5 * std::numeric_limits<double>::denorm_min(), tolerance);
+  const double settles_at_one = settles_at_one_within(tolerance), settles_at_zero = settles_at_zero_within(tolerance);
   // The shortcuts of docs 3.4 first, with a bound that needs no eigendecomposition: they settle
   // most of the filter's steps (spread much smaller than eps) for the price of a 3 x 3 Cholesky.
   if (const std::optional<QuickBall> quick = quick_ball_bound(mean, cov, center, eps)) {
@@ -1453,30 +1545,19 @@ ProbabilityEstimate ball_estimate(const Vector3& mean, const Matrix3& cov, const
     if (const std::optional<Estimate> hermite = ball_hermite_outer(ball, tolerance))
       return make(hermite->value, hermite->error, ProbabilityMethod::gauss_hermite);
   }
-  const Estimate quadrature = ball_quadrature(ball, 0, slack);
+  // The flights' last resort to their tolerance: each of the (at most) two levels to a quarter
+  // of it relative to its integral, so that the sum of the errors stays within it (P <= 1).
+  const Estimate quadrature =
+      ball_quadrature(ball, 0, slack, tolerance > 0.0 ? std::max(kQuadratureTolerance, 0.25 * tolerance)
+                                                      : kQuadratureTolerance);
   return make(quadrature.value, quadrature.error, ProbabilityMethod::nested_quadrature);
 }
 
-}  // namespace
-
-ProbabilityEstimate ball_probability_estimate(const Vector3& mean, const Matrix3& cov, const Vector3& center,
-                                              double eps) {
-  return ball_estimate(mean, cov, center, eps, 0.0);
-}
-
-ProbabilityEstimate ball_probability_estimate(const Vector3& mean, const Matrix3& cov, const Vector3& center,
-                                              double eps, double tolerance) {
-  if (!(tolerance >= 0.0 && tolerance < 1.0))
-    throw std::invalid_argument("ball_probability_estimate: tolerance must lie in [0, 1)");
-  return ball_estimate(mean, cov, center, eps, tolerance);
-}
-
-double ball_probability(const Vector3& mean, const Matrix3& cov, const Vector3& center, double eps) {
-  return ball_probability_estimate(mean, cov, center, eps).probability;
-}
-
-ProbabilityEstimate box_probability_estimate(const Vector3& mean, const Matrix3& cov, const Vector3& center,
-                                             double eps) {
+/// The box probability to the last digits (tolerance 0) or, for the flights, to an absolute
+/// `tolerance`: the marginal bounds settle at 0 or 1 when they are within it, and the sequential
+/// form goes by Gauss-Legendre rules (box_legendre) before the full quadrature.
+ProbabilityEstimate box_estimate(const Vector3& mean, const Matrix3& cov, const Vector3& center, double eps,
+                                 double tolerance) {
   check_arguments("box_probability", mean, cov, center, eps);
   const Vector3 offset = (mean - center) / eps;
   const bool diagonal = cov(0, 1) == 0.0 && cov(0, 2) == 0.0 && cov(1, 2) == 0.0 && cov(1, 0) == 0.0 &&
@@ -1495,9 +1576,25 @@ ProbabilityEstimate box_probability_estimate(const Vector3& mean, const Matrix3&
 
   const PrincipalAxes principal = principal_axes("box_probability", mean, cov, center, eps);
   const Matrix3 scaled = (0.5 * (cov + cov.transpose()) / eps) / eps;
+  if (tolerance > 0.0) {  // Docs section 4: the box is the intersection of three slabs |x_i| <= 1
+    const double settles_at_one = settles_at_one_within(tolerance), settles_at_zero = settles_at_zero_within(tolerance);
+    double outside_some = 0.0, inside_all = 1.0;  // P >= 1 - sum_i P(|x_i| > 1), P <= min_i P(|x_i| <= 1)
+    for (int i = 0; i < 3; ++i) {
+      const double sigma = std::sqrt(scaled(i, i));
+      const double slab = sigma > 0.0 ? normal_interval((-1.0 - offset[i]) / sigma, (1.0 - offset[i]) / sigma)
+                                      : (std::abs(offset[i]) <= 1.0 ? 1.0 : 0.0);
+      outside_some += 1.0 - slab;
+      inside_all = std::min(inside_all, slab);
+    }
+    if (inside_all <= settles_at_zero) return make(0.0, inside_all, ProbabilityMethod::exact);
+    if (outside_some <= settles_at_one) return make(1.0, outside_some, ProbabilityMethod::exact);
+  }
   const Eigen::LLT<Matrix3> cholesky(scaled);
   if (cholesky.info() == Eigen::Success) {
     const Matrix3 L = cholesky.matrixL();
+    if (tolerance > 0.0)
+      if (const std::optional<Estimate> rules = box_legendre(L, offset, tolerance))
+        return make(rules->value, rules->error, ProbabilityMethod::gauss_legendre);
     if ((L.diagonal().array().square() >= kSequentialConditioning * scaled.diagonal().array()).all()) {
       const Estimate sequential = box_sequential(L, offset);
       return make(sequential.value, sequential.error, ProbabilityMethod::nested_quadrature);
@@ -1531,6 +1628,39 @@ ProbabilityEstimate box_probability_estimate(const Vector3& mean, const Matrix3&
   return make(quadrature.value, quadrature.error, ProbabilityMethod::nested_quadrature);
 }
 
+/// `tolerance`, refused with std::invalid_argument naming `function` unless in [0, 1).
+double checked_tolerance(const char* function, double tolerance) {
+  if (!(tolerance >= 0.0 && tolerance < 1.0))
+    throw std::invalid_argument(std::string(function) + ": tolerance must lie in [0, 1)");
+  return tolerance;
+}
+
+}  // namespace
+
+ProbabilityEstimate ball_probability_estimate(const Vector3& mean, const Matrix3& cov, const Vector3& center,
+                                              double eps) {
+  return ball_estimate(mean, cov, center, eps, 0.0);
+}
+
+ProbabilityEstimate ball_probability_estimate(const Vector3& mean, const Matrix3& cov, const Vector3& center,
+                                              double eps, double tolerance) {
+  return ball_estimate(mean, cov, center, eps, checked_tolerance("ball_probability_estimate", tolerance));
+}
+
+double ball_probability(const Vector3& mean, const Matrix3& cov, const Vector3& center, double eps) {
+  return ball_probability_estimate(mean, cov, center, eps).probability;
+}
+
+ProbabilityEstimate box_probability_estimate(const Vector3& mean, const Matrix3& cov, const Vector3& center,
+                                             double eps) {
+  return box_estimate(mean, cov, center, eps, 0.0);
+}
+
+ProbabilityEstimate box_probability_estimate(const Vector3& mean, const Matrix3& cov, const Vector3& center,
+                                             double eps, double tolerance) {
+  return box_estimate(mean, cov, center, eps, checked_tolerance("box_probability_estimate", tolerance));
+}
+
 double box_probability(const Vector3& mean, const Matrix3& cov, const Vector3& center, double eps) {
   return box_probability_estimate(mean, cov, center, eps).probability;
 }
@@ -1548,8 +1678,7 @@ double mixture_probability(Region region, std::span<const MixtureComponent> comp
 
 double mixture_probability(Region region, std::span<const MixtureComponent> components, const Vector3& center,
                            double eps, double tolerance) {
-  if (!(tolerance >= 0.0 && tolerance < 1.0))
-    throw std::invalid_argument("mixture_probability: tolerance must lie in [0, 1)");
+  checked_tolerance("mixture_probability", tolerance);
   double total_weight = 0.0;
   int count = 0;
   for (const MixtureComponent& component : components) {
@@ -1564,9 +1693,12 @@ double mixture_probability(Region region, std::span<const MixtureComponent> comp
   double health = 0.0;
   for (const MixtureComponent& component : components) {
     if (component.weight == 0.0) continue;
-    if (tolerance > 0.0 && region == Region::ball) {
-      health += component.weight *
-                ball_estimate(component.mean, component.cov, center, eps, budget / component.weight).probability;
+    if (tolerance > 0.0) {
+      const double allowed = budget / component.weight;
+      health += component.weight * (region == Region::ball
+                                        ? ball_estimate(component.mean, component.cov, center, eps, allowed)
+                                        : box_estimate(component.mean, component.cov, center, eps, allowed))
+                                       .probability;
       continue;
     }
     health += component.weight * region_probability(region, component.mean, component.cov, center, eps);

@@ -621,6 +621,45 @@ TEST(MixtureProbability, TheGaussHermiteRulesKeepTheToleranceOnRandomHardCompone
   std::cout << "[          ] 400 components: " << hermite << " by Gauss-Hermite, worst difference " << worst << "\n";
 }
 
+TEST(MixtureProbability, TheBoxRulesKeepTheToleranceOnRandomCorrelatedComponents) {
+  // Correlated components near the box's faces (the mean within +-0.15 eps of a face, up to two of
+  // them, spreads 1e-3 to 0.5 eps in ratios to 1e-2): the flights' box against its full computation,
+  // which the references above check; and the marginal bounds settle components well inside or out.
+  Random random(2028);
+  int legendre = 0, nested = 0;
+  double worst = 0.0;
+  for (int trial = 0; trial < 400; ++trial) {
+    const Matrix3 axes = rotation(6.0 * random.uniform(), 3.0 * random.uniform(), 6.0 * random.uniform());
+    const double largest = std::pow(10.0, -3.0 + 2.7 * random.uniform());
+    Vector3 variances;
+    for (int i = 0; i < 3; ++i) {
+      const double ratio = std::pow(10.0, (trial < 300 ? -2.0 : -4.0) * random.uniform());
+      variances[i] = largest * ratio * largest * ratio;
+    }
+    const Matrix3 cov = axes * variances.asDiagonal() * axes.transpose();
+    Vector3 mean(0.6 * random.uniform() - 0.3, 0.6 * random.uniform() - 0.3, 0.6 * random.uniform() - 0.3);
+    for (int face = 0; face < 1 + trial % 2; ++face)
+      mean[(trial + face) % 3] = (random.uniform() < 0.5 ? -1.0 : 1.0) * (0.85 + 0.3 * random.uniform());
+    const ProbabilityEstimate flight =
+        box_probability_estimate(mean, cov, Vector3::Zero(), 1.0, kFlightHealthTolerance);
+    const double full = box_probability(mean, cov, Vector3::Zero(), 1.0);
+    EXPECT_NEAR(flight.probability, full, kFlightHealthTolerance) << "trial " << trial;
+    worst = std::max(worst, std::abs(flight.probability - full));
+    legendre += flight.method == ProbabilityMethod::gauss_legendre ? 1 : 0;
+    nested += flight.method == ProbabilityMethod::nested_quadrature ? 1 : 0;
+  }
+  EXPECT_GE(legendre, 100);  // the rules answer most of these
+  const Matrix3 cov = 1e-4 * (Matrix3::Identity() + 0.5 * Matrix3::Constant(1.0));
+  for (const Vector3& mean : {Vector3(0.5, -0.5, 0.2), Vector3(1.2, 0.0, 0.0)}) {
+    const ProbabilityEstimate settled =
+        box_probability_estimate(mean, cov, Vector3::Zero(), 1.0, kFlightHealthTolerance);
+    EXPECT_EQ(settled.method, ProbabilityMethod::exact);
+    EXPECT_NEAR(settled.probability, box_probability(mean, cov, Vector3::Zero(), 1.0), kFlightHealthTolerance);
+  }
+  std::cout << "[          ] 400 box components: " << legendre << " by Gauss-Legendre, " << nested
+            << " by the quadrature, worst difference " << worst << "\n";
+}
+
 TEST(MixtureProbability, TheRulesFollowCutsAndCrossingBoundariesWithoutTheQuadrature) {
   // Shapes the principal axes' rules cannot take, in principal axes (diagonal covariance, radius 1):
   // a thin axis whose mass reaches its cut |x_0| = 1 (Gauss-Legendre over the admissible part), and
@@ -675,7 +714,7 @@ TEST(MixtureProbability, DISABLED_TheFlightsKeepTheToleranceOnManyRandomComponen
     const Vector3 direction = Vector3(random.normal(), random.normal(), random.normal()).normalized();
     const Vector3 mean = (wide ? 1.5 * random.uniform() : 0.8 + 0.4 * random.uniform()) * direction;
     const ProbabilityEstimate flight = ball_probability_estimate(mean, cov, Vector3::Zero(), 1.0, kFlightHealthTolerance);
-    if (flight.method != ProbabilityMethod::gauss_hermite && flight.method != ProbabilityMethod::ruben_series) continue;
+    if (flight.method == ProbabilityMethod::exact) continue;
     const double full = ball_probability(mean, cov, Vector3::Zero(), 1.0);
     EXPECT_NEAR(flight.probability, full, kFlightHealthTolerance) << "trial " << trial;
     worst = std::max(worst, std::abs(flight.probability - full));

@@ -11,8 +11,9 @@
 // Methods and error bounds are in docs/health-degree.md: the ball uses rigorous bounds, a closed
 // form for an isotropic covariance, Ruben's series (rigorous truncation bound) when it converges
 // quickly, Gauss-Hermite rules whose successive sums must agree (flights only, to a tolerance),
-// and a nested Gauss-Kronrod quadrature otherwise; the box is an exact product for a diagonal covariance and a nested
-// quadrature otherwise (sequential conditioning, or whitened coordinates when nearly
+// and a nested Gauss-Kronrod quadrature otherwise; the box is an exact product for a diagonal
+// covariance, and otherwise marginal bounds and Gauss-Legendre rules (flights only, to a
+// tolerance) or a nested quadrature (sequential conditioning, or whitened coordinates when nearly
 // singular). Results are in [0, 1], never NaN for valid arguments.
 #pragma once
 
@@ -42,6 +43,7 @@ enum class ProbabilityMethod {
   nested_quadrature, // Gauss-Kronrod over the outer coordinates, erfc in the innermost one
   gauss_hermite,     // Gauss-Hermite rules over the outer coordinates, erfc in the innermost one
                      // (to a tolerance only: mixture_probability with a tolerance)
+  gauss_legendre,    // the box's sequential form by Gauss-Legendre rules (to a tolerance only)
 };
 
 std::string_view to_string(ProbabilityMethod method);
@@ -70,6 +72,10 @@ ProbabilityEstimate ball_probability_estimate(const Vector3& mean, const Matrix3
 double box_probability(const Vector3& mean, const Matrix3& cov, const Vector3& center, double eps);
 ProbabilityEstimate box_probability_estimate(const Vector3& mean, const Matrix3& cov,
                                              const Vector3& center, double eps);
+/// The same to an absolute `tolerance` (in [0, 1); 0 is the overload above): what
+/// mixture_probability computes for one box component (docs/health-degree.md section 4).
+ProbabilityEstimate box_probability_estimate(const Vector3& mean, const Matrix3& cov,
+                                             const Vector3& center, double eps, double tolerance);
 
 /// The ball or box probability.
 double region_probability(Region region, const Vector3& mean, const Matrix3& cov,
@@ -86,7 +92,7 @@ struct MixtureComponent {
 /// The estimated position as a mixture of at most kMaxComponents Gaussians (eq. 13), held
 /// without allocation: what H(k) integrates.
 struct PositionMixture {
-  static constexpr int kMaxComponents = 8;
+  static constexpr int kMaxComponents = 16;
   std::array<MixtureComponent, kMaxComponents> components{};
   int count = 0;
 
@@ -104,8 +110,9 @@ double mixture_probability(Region region, std::span<const MixtureComponent> comp
 /// tolerance * sum w is shared equally among the ball components, and component j, allowed an
 /// error tolerance * sum w / (count w_j), counts as 0 or 1 when the rigorous bounds of
 /// docs/health-degree.md section 3.4 place it that close, and otherwise stops Ruben's series
-/// once its truncation bound is below it. So |result - exact| <= tolerance * sum of weights
-/// (plus rounding). tolerance = 0 is the overload above. Box components are always computed.
+/// once its truncation bound is below it (box components likewise with the bounds and rules of
+/// section 4). So |result - exact| <= tolerance * sum of weights (plus rounding). tolerance = 0
+/// is the overload above.
 double mixture_probability(Region region, std::span<const MixtureComponent> components,
                            const Vector3& center, double eps, double tolerance);
 
