@@ -185,6 +185,55 @@ TEST(EkfUpdate, DiscardUpdatesLikeDropAndScoresLikeInflate) {
   EXPECT_GT(std::abs(drop.log_likelihood - report.log_likelihood), 1.0);
 }
 
+TEST(EkfUpdate, DriftRowsMoveTheirBiasNotTheState) {
+  // Mode 1 with the GPS row drifting: bias 0.5 and rate 0.2 with covariance [0.02 0.004; 0.004
+  // 0.01], step T = 0.1, the rate walking by 0.001 a step. The state takes rows 1 and 2 only; the
+  // GPS row is then scored at that posterior against the predicted bias, by hand:
+  //   b = 0.5 + 0.1 0.2 = 0.52,  v = 0.02 + 2 0.1 0.004 + 0.01 0.01 = 0.0209,
+  //   c = 0.004 + 0.1 0.01 = 0.005,  w = 0.01 + 0.001 = 0.011,
+  //   e = y_0 - x_0 - b,  s = P_00 + R_00 + v,  log L += log N(e; 0, s),
+  //   b += v / s e,  d += c / s e,  v -= v^2 / s,  c -= v c / s,  w -= c^2 / s.
+  PolicyCase c;
+  auto& observation = c.model.observations[1];
+  observation.suspect.setConstant(false);
+  observation.has_drift_rows = true;
+  observation.drift << true, false, false;
+  observation.drift_rate_variance << 0.001, 0.0, 0.0;
+  observation.drift_step = 0.1;
+  const TextbookUpdate others =
+      textbook_update(c.x, c.P, observation.H, observation.R, c.y, {1, 2});
+  RowBias<3> bias;
+  bias.mean[0] = 0.5;
+  bias.rate[0] = 0.2;
+  bias.variance[0] = 0.02;
+  bias.covariance[0] = 0.004;
+  bias.rate_variance[0] = 0.01;
+  Vector<3> x = c.x;
+  Covariance<3> P = c.P;
+  const UpdateReport report = ekf_update(c.model, 1, ObservationPolicy::discard, c.y, x, P, nullptr, &bias);
+  ASSERT_EQ(report.status, FilterStatus::ok);
+  expect_near_matrix(x, others.x, 1e-13);
+  expect_near_matrix(P, others.P, 1e-13);
+  const double b = 0.52, v = 0.0209, cross = 0.005, w = 0.011;
+  const double e = c.y[0] - others.x[0] - b, s = others.P(0, 0) + 0.01 + v;
+  EXPECT_NEAR(report.log_likelihood, others.log_likelihood - 0.5 * (e * e / s + std::log(2.0 * std::numbers::pi * s)),
+              1e-12);
+  EXPECT_EQ(report.likelihood_rows, 3);
+  EXPECT_NEAR(bias.mean[0], b + v / s * e, 1e-15);
+  EXPECT_NEAR(bias.rate[0], 0.2 + cross / s * e, 1e-15);
+  EXPECT_NEAR(bias.variance[0], v - v * v / s, 1e-15);
+  EXPECT_NEAR(bias.covariance[0], cross - v * cross / s, 1e-15);
+  EXPECT_NEAR(bias.rate_variance[0], w - cross * cross / s, 1e-15);
+  EXPECT_EQ(bias.mean[1], 0.0);
+  // Without a bias to keep, the row is an ordinary one of the mode.
+  const TextbookUpdate all = textbook_update(c.x, c.P, observation.H, observation.R, c.y, {0, 1, 2});
+  x = c.x;
+  P = c.P;
+  const UpdateReport plain = ekf_update(c.model, 1, ObservationPolicy::discard, c.y, x, P);
+  expect_near_matrix(x, all.x, 1e-13);
+  EXPECT_NEAR(plain.log_likelihood, all.log_likelihood, 1e-12);
+}
+
 TEST(EkfUpdate, PoliciesAgreeInAModeWithoutSuspectRows) {
   const PolicyCase c;
   std::vector<double> log_likelihoods;

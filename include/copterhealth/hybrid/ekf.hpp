@@ -67,6 +67,23 @@ struct UpdateReport {
 
 using copterhealth::wrap_angle;  // angular residuals (core/angle.hpp)
 
+/// A mode's estimate of the biases of its drifting rows (Observation::has_drift_rows): per
+/// measurement row the bias and its rate with their 2 x 2 covariance, zero on the other rows. The
+/// rows are taken as independent of each other and of the state (the mode's filter does not carry
+/// them in x).
+template <int M>
+struct RowBias {
+  Vector<M> mean;
+  Vector<M> variance;
+  Vector<M> rate;           // the bias's rate of change [unit/s]
+  Vector<M> rate_variance;
+  Vector<M> covariance;     // of the bias and its rate
+
+  explicit RowBias(Eigen::Index rows = M == Eigen::Dynamic ? 0 : M)
+      : mean(Vector<M>::Zero(rows)), variance(Vector<M>::Zero(rows)), rate(Vector<M>::Zero(rows)),
+        rate_variance(Vector<M>::Zero(rows)), covariance(Vector<M>::Zero(rows)) {}
+};
+
 namespace detail {
 
 /// The observation restricted to the rows `used` by masking (see the file comment), with the
@@ -260,11 +277,18 @@ void ekf_predict(const Model& model, int mode, const typename Model::Input& u,
 /// variance and no correlation beyond 1, up to rounding (O(N^2), detail::posterior_valid). If
 /// not, the status is covariance_not_positive_semidefinite, the log-likelihood -inf and (x, P)
 /// the prediction, as for any failed update. docs/robustness.md, "Numerical robustness".
+///
+/// Rows the mode explains as drifting (Observation::has_drift_rows), when `bias` is given, leave
+/// the update too: after it, each scores log N(e_i; 0, s_i), s_i = (H P H^T)_ii + R_ii + v_i, with
+/// e_i = y_i - (H x)_i - b_i at the posterior (x, P) of the other rows and b_i, v_i the bias and
+/// its variance predicted a step on, and moves bias and rate by their Kalman update from e_i.
+/// Without `bias` they are ordinary rows.
 template <HybridModel Model>
 UpdateReport ekf_update(const Model& model, int mode, ObservationPolicy policy,
                         const typename Model::Measurement& y, typename Model::State& x,
                         Covariance<Model::kStateDim>& P,
-                        const typename Model::Measurement* previous_reading = nullptr);
+                        const typename Model::Measurement* previous_reading = nullptr,
+                        RowBias<Model::kMeasurementDim>* bias = nullptr);
 
 namespace detail {
 
@@ -369,16 +393,67 @@ UpdateReport update_in_place(const Model& model, int mode, ObservationPolicy pol
 
 }  // namespace detail
 
+namespace detail {
+
+/// The drifting rows of ekf_update, after the update of the others: their likelihood (added to
+/// `report`), and their biases' prediction and update (a two-state Kalman filter per row).
+template <int N, int M>
+void score_drift_rows(const Observation<N, M>& observation, const Vector<M>& y, const Vector<N>& x,
+                      const Covariance<N>& P, RowBias<M>& bias, UpdateReport& report) {
+  for (Eigen::Index i = 0; i < y.size(); ++i) {
+    if (!observation.drift[i]) continue;
+    // The prediction: b += T d, d walks.
+    const double T = observation.drift_step;
+    bias.mean[i] += T * bias.rate[i];
+    bias.variance[i] += T * (2.0 * bias.covariance[i] + T * bias.rate_variance[i]);
+    bias.covariance[i] += T * bias.rate_variance[i];
+    bias.rate_variance[i] += observation.drift_rate_variance[i];
+    if (std::isnan(y[i])) continue;
+    const double variance = bias.variance[i];
+    double e = y[i] - observation.H.row(i).dot(x) - bias.mean[i];
+    if (observation.angular[i]) e = wrap_angle(e, observation.full_turn);
+    const double s = observation.H.row(i).dot(P * observation.H.row(i).transpose()) + observation.R(i, i) + variance;
+    report.log_likelihood -= 0.5 * (e * e / s + std::log(2.0 * std::numbers::pi * s));
+    ++report.likelihood_rows;
+    const double gain = variance / s, rate_gain = bias.covariance[i] / s;
+    bias.mean[i] += gain * e;
+    bias.rate[i] += rate_gain * e;
+    bias.variance[i] -= gain * gain * s;
+    bias.rate_variance[i] -= rate_gain * rate_gain * s;
+    bias.covariance[i] -= gain * rate_gain * s;
+  }
+}
+
+}  // namespace detail
+
 template <HybridModel Model>
 UpdateReport ekf_update(const Model& model, int mode, ObservationPolicy policy,
                         const typename Model::Measurement& y, typename Model::State& x,
-                        Covariance<Model::kStateDim>& P, const typename Model::Measurement* previous_reading) {
+                        Covariance<Model::kStateDim>& P, const typename Model::Measurement* previous_reading,
+                        RowBias<Model::kMeasurementDim>* bias) {
   const typename Model::State x_predicted = x;
   const Covariance<Model::kStateDim> P_predicted = P;
-  UpdateReport report = detail::update_in_place(model, mode, policy, y, x, P, previous_reading);
+  const auto& observation = model.observation(mode);
+  const bool drifting = observation.has_drift_rows && bias != nullptr;
+  const typename Model::Measurement* update_rows = &y;
+  typename Model::Measurement without_drift;
+  if (drifting) {  // the drifting rows leave the update: no reading there, for it
+    without_drift = y;
+    for (Eigen::Index i = 0; i < y.size(); ++i)
+      if (observation.drift[i]) without_drift[i] = std::numeric_limits<double>::quiet_NaN();
+    update_rows = &without_drift;
+  }
+  UpdateReport report = detail::update_in_place(model, mode, policy, *update_rows, x, P, previous_reading);
   if (report.status == FilterStatus::ok && !detail::posterior_valid(x, P)) {
     report.status = FilterStatus::covariance_not_positive_semidefinite;
     report.log_likelihood = -std::numeric_limits<double>::infinity();
+  }
+  if (report.status == FilterStatus::ok && drifting) {
+    detail::score_drift_rows(observation, y, x, P, *bias, report);
+    if (!std::isfinite(report.log_likelihood)) {
+      report.status = FilterStatus::non_finite;
+      report.log_likelihood = -std::numeric_limits<double>::infinity();
+    }
   }
   if (report.status != FilterStatus::ok) {
     x = x_predicted;

@@ -91,6 +91,7 @@ class Imm {
         mixed_P_(P_),
         fused_x_(x0),
         fused_P_(P0),
+        bias_(per_mode_filled<kModeCount>(mode_count_, RowBias<Model::kMeasurementDim>(model_.measurement_dim()))),
         last_reading_(Measurement::Constant(model_.measurement_dim(), std::numeric_limits<double>::quiet_NaN())) {
     check_arguments(initial_mode_probabilities, x0, P0);
     mu_ = initial_mode_probabilities / initial_mode_probabilities.sum();
@@ -135,7 +136,7 @@ class Imm {
     status_ = FilterStatus::ok;
     for (int j = 0; j < mode_count_; ++j) {
       const std::size_t jj = index(j);
-      const UpdateReport report = ekf_update(model_, j, options_.policy, y, x_[jj], P_[jj], &last_reading_);
+      const UpdateReport report = ekf_update(model_, j, options_.policy, y, x_[jj], P_[jj], &last_reading_, &bias_[jj]);
       log_likelihood_[j] = report.log_likelihood;  // -inf on failure: the mode is not believed
       if (report.status != FilterStatus::ok && status_ == FilterStatus::ok) status_ = report.status;
     }
@@ -165,6 +166,8 @@ class Imm {
   const StateCovariance& mode_covariance(int mode) const { return P_[index(mode)]; }
   /// log L_j(k), Table 2 step 3.1 (-inf if mode j's update failed).
   double mode_log_likelihood(int mode) const { return log_likelihood_[mode]; }
+  /// Mode j's estimate of the biases of its drifting rows (zero for a mode without such rows).
+  const RowBias<Model::kMeasurementDim>& mode_bias(int mode) const { return bias_[index(mode)]; }
   /// Pi(k), the matrix the next cycle mixes with (changes only under TransitionUpdate::relabel).
   const TransitionMatrix& transition() const { return transition_; }
   FilterStatus status() const { return status_; }
@@ -301,6 +304,9 @@ class Imm {
   /// row and column the previous one had. Theta = I when i == j or no mode is recognised now.
   void update_transition_matrix() {
     if (recognised_mode_ < 0) return;  // keeps last_recognised_mode_: "no mode" does not reset it
+    // A drifting mode keeps its own rows: its onset and end rates are the model's (docs/drift.md),
+    // and one that took the healthy row's persistence would outlast the drift it explained.
+    if (model_.observation(recognised_mode_).has_drift_rows) return;
     const int i = last_recognised_mode_;
     const int j = recognised_mode_;
     if (i != j) {
@@ -328,6 +334,11 @@ class Imm {
   PerMode<StateCovariance, kModeCount> mixed_P_;
   State fused_x_;
   StateCovariance fused_P_;
+  // Each mode's biases of its drifting rows (Observation::has_drift_rows): the mode's own memory,
+  // not mixed (docs/drift.md): mixed with the other modes' zero biases at every step, a drift
+  // mode the data do not yet favour would forget the residuals it has seen, and a slow drift
+  // could never build up evidence for it.
+  PerMode<RowBias<Model::kMeasurementDim>, kModeCount> bias_;
   Measurement last_reading_;         // last fresh (non-NaN) reading of each row; NaN before any
   int recognised_mode_ = -1;
   int last_recognised_mode_ = 0;  // q(k-1) of Table 3 step 5.1

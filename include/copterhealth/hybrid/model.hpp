@@ -61,6 +61,18 @@ struct Observation {
   bool has_stuck_rows = false;
   RowMask<M> stuck = RowMask<M>::Constant(M == Eigen::Dynamic ? 0 : M, false);
   Vector<M> stuck_variance = Vector<M>::Ones(M == Eigen::Dynamic ? 0 : M);
+  /// A drifting sensor (beyond the paper; docs/drift.md): in this mode the rows `drift` read
+  ///   y_i(k) = (H x(k))_i + b_i(k) + v_i(k),   b_i(k) = b_i(k-1) + drift_step d_i(k-1),
+  ///   d_i(k) = d_i(k-1) + N(0, drift_rate_variance_i)
+  /// with a bias b_i that moves at a rate d_i [unit/s], and the rate walks: a drift is a ramp
+  /// whose slope may change. Bias and rate are the mode's own estimate (hybrid::RowBias, which
+  /// the IMM keeps beside x_j and does not mix): the rows move them, not the state, and the
+  /// likelihood scores y_i - (H x)_i - b_i. `drift`, `drift_rate_variance` and `drift_step` [s]
+  /// are read only when has_drift_rows is set.
+  bool has_drift_rows = false;
+  RowMask<M> drift = RowMask<M>::Constant(M == Eigen::Dynamic ? 0 : M, false);
+  Vector<M> drift_rate_variance = Vector<M>::Zero(M == Eigen::Dynamic ? 0 : M);
+  double drift_step = 0.0;
   /// A full turn in the unit of the angular rows (2 pi: radians; 360: degrees).
   double full_turn = 2.0 * std::numbers::pi;
   /// Optional structure the filter may exploit (both false by default: the general update).
