@@ -45,8 +45,8 @@ inline multicopter::StateCovariance initial_covariance(const multicopter::Scenar
 /// The IMM on `Model` the observers fly for `scenario`, with `options`, at the start of the flight.
 template <class Model>
 hybrid::Imm<Model> make_imm(const multicopter::Scenario& scenario, const hybrid::ImmOptions& options) {
-  return hybrid::Imm<Model>(Model(scenario), options, Model::transition_matrix(scenario.estimator),
-                            Model::initial_probabilities(scenario.estimator), scenario.initial_state,
+  return hybrid::Imm<Model>(Model(scenario), options, Model::transition_matrix(scenario.estimator, scenario.T),
+                            Model::initial_probabilities(scenario.estimator, scenario.T), scenario.initial_state,
                             initial_covariance(scenario));
 }
 

@@ -302,6 +302,20 @@ void read_estimator(MapReader map, multicopter::EstimatorSettings& settings) {
       map.fail(node, map.field("stuck_branch"), "expected true or false");
   settings.stuck_std_ratio = checked(map, "stuck_std_ratio", settings.stuck_std_ratio,
                                      [](double v) { return v > 0.0 && v < 1.0; }, "in (0, 1)");
+  if (const YAML::Node node = map.take("drift_branch"))
+    if (!node.IsScalar() || !YAML::convert<bool>::decode(node, settings.drift_branch))
+      map.fail(node, map.field("drift_branch"), "expected true or false");
+  settings.drift_onset_rate = checked(map, "drift_onset_rate", settings.drift_onset_rate, positive, "> 0");
+  settings.drift_end_rate = checked(map, "drift_end_rate", settings.drift_end_rate, positive, "> 0");
+  if (map.has("drift_rate")) {
+    MapReader rates(map.take("drift_rate"), map.field("drift_rate"), map.file());
+    for (std::size_t s = 0; s < multicopter::kSensors.size(); ++s) {
+      if (!multicopter::status_info(multicopter::status_of(multicopter::kSensors[s])).drift_variant) continue;
+      const std::string key(multicopter::to_string(multicopter::kSensors[s]));
+      settings.drift_rate[s] = checked(rates, key, settings.drift_rate[s], positive, "> 0");
+    }
+    rates.finish();
+  }
   if (const YAML::Node node = map.take("measurement_units")) {
     const auto units = node.IsScalar() ? multicopter::parse_measurement_units(node.Scalar()) : std::nullopt;
     if (!units) map.fail(node, map.field("measurement_units"), "expected si or cm-deg");

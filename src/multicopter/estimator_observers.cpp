@@ -47,8 +47,8 @@ template <class Model>
 ImmObserver<Model>::ImmObserver(const Scenario& scenario, const hybrid::ImmOptions& options, std::string name)
     : model_(scenario),
       options_(options),
-      transition_(Model::transition_matrix(scenario.estimator)),
-      initial_probabilities_(Model::initial_probabilities(scenario.estimator)),
+      transition_(Model::transition_matrix(scenario.estimator, scenario.T)),
+      initial_probabilities_(Model::initial_probabilities(scenario.estimator, scenario.T)),
       name_(std::move(name)),
       filter_(model_, options_, transition_, initial_probabilities_, scenario.initial_state,
               scenario.measurement_std.variances().asDiagonal().toDenseMatrix()) {}
@@ -86,11 +86,16 @@ void ImmObserver<Model>::snapshot(EstimateSnapshot& out) const {
 
 template class ImmObserver<ShsModel>;
 template class ImmObserver<StuckAwareShsModel>;
+template class ImmObserver<DriftAwareShsModel>;
+template class ImmObserver<StuckAndDriftAwareShsModel>;
 
 std::unique_ptr<Observer> make_imm_observer(const Scenario& scenario, const hybrid::ImmOptions& options,
                                             std::string name) {
-  if (scenario.estimator.stuck_branch)
-    return std::make_unique<ImmObserver<StuckAwareShsModel>>(scenario, options, std::move(name));
+  const bool stuck = scenario.estimator.stuck_branch, drift = scenario.estimator.drift_branch;
+  if (stuck && drift)
+    return std::make_unique<ImmObserver<StuckAndDriftAwareShsModel>>(scenario, options, std::move(name));
+  if (stuck) return std::make_unique<ImmObserver<StuckAwareShsModel>>(scenario, options, std::move(name));
+  if (drift) return std::make_unique<ImmObserver<DriftAwareShsModel>>(scenario, options, std::move(name));
   return std::make_unique<ImmObserver<ShsModel>>(scenario, options, std::move(name));
 }
 

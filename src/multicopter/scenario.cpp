@@ -52,7 +52,10 @@ EstimatorSettings::EstimatorSettings() {
       else transition(i, j) = j == 0 ? kRecovery : kSwitch;
     }
   initial_probabilities = transition.row(0).transpose();
-  for (int s = 0; s < kSensorCount; ++s) anomaly_variance[s] = status_info(status_of(kSensors[s])).anomaly_variance;
+  for (int s = 0; s < kSensorCount; ++s) {
+    anomaly_variance[s] = status_info(status_of(kSensors[s])).anomaly_variance;
+    drift_rate[s] = status_info(status_of(kSensors[s])).drift_rate;
+  }
 }
 
 ScenarioOverride parse_override(const std::string& text, const std::string& option) {

@@ -4,9 +4,15 @@
 #include <numbers>
 
 namespace copterhealth::multicopter {
+namespace {
 
-template <bool StuckBranch>
-BasicShsModel<StuckBranch>::BasicShsModel(const Scenario& scenario)
+/// The probability that an event of `rate` [1/s] happens within a step of T [s].
+double step_probability(double rate, double T) { return 1.0 - std::exp(-rate * T); }
+
+}  // namespace
+
+template <bool StuckBranch, bool DriftBranch>
+BasicShsModel<StuckBranch, DriftBranch>::BasicShsModel(const Scenario& scenario)
     : vehicle_(scenario.vehicle),
       T_(scenario.T),
       process_noise_(scenario.process_std.variances().asDiagonal()),
@@ -53,39 +59,61 @@ BasicShsModel<StuckBranch>::BasicShsModel(const Scenario& scenario)
       observations_[stuck_mode++] = stuck;
     }
   }
-}
-
-template <bool StuckBranch>
-auto BasicShsModel<StuckBranch>::transition_matrix(const EstimatorSettings& settings) -> ModeMatrix {
-  if constexpr (!StuckBranch) {
-    return settings.transition;
-  } else {
-    ModeMatrix pi = ModeMatrix::Zero();
-    for (int a = 0; a < kModeCount; ++a)
-      for (int b = 0; b < kModeCount; ++b) {
-        const int from = static_cast<int>(status_of_mode(a)) - 1, to = static_cast<int>(status_of_mode(b)) - 1;
-        if (a == b) pi(a, b) = settings.transition(from, to);
-        else if (from != to) pi(a, b) = settings.transition(from, to) * (to == 0 ? 1.0 : 0.5);
+  if constexpr (DriftBranch) {
+    int drift_mode = kHealthStatusCount + (StuckBranch ? kStuckVariantCount : 0);
+    for (const StatusInfo& info : kStatusTable) {
+      if (!info.drift_variant) continue;
+      ObservationType drifting = healthy;
+      drifting.has_drift_rows = true;
+      // The rate walks so that in kDriftRiseTime its standard deviation reaches drift_rate.
+      const double rate = scenario.estimator.drift_rate[sensor_index(*info.sensor)];
+      drifting.drift_step = scenario.T;
+      for (StateIndex row : info.rows) {
+        drifting.drift[row] = true;
+        drifting.drift_rate_variance[row] = rate * rate * (scenario.T / kDriftRiseTime) * squared_scale[row];
       }
-    return pi;
-  }
-}
-
-template <bool StuckBranch>
-auto BasicShsModel<StuckBranch>::initial_probabilities(const EstimatorSettings& settings) -> ModeVector {
-  if constexpr (!StuckBranch) {
-    return settings.initial_probabilities;
-  } else {
-    ModeVector mu;
-    for (int a = 0; a < kModeCount; ++a) {
-      const int status = static_cast<int>(status_of_mode(a)) - 1;
-      mu[a] = settings.initial_probabilities[status] * (status == 0 ? 1.0 : 0.5);
+      observations_[drift_mode++] = drifting;
     }
-    return mu;
   }
 }
 
-template class BasicShsModel<false>;
-template class BasicShsModel<true>;
+template <bool StuckBranch, bool DriftBranch>
+auto BasicShsModel<StuckBranch, DriftBranch>::transition_matrix(const EstimatorSettings& settings, double T)
+    -> ModeMatrix {
+  const double onset = step_probability(settings.drift_onset_rate, T);
+  const double end = step_probability(settings.drift_end_rate, T);
+  const int healthy = mode_of(HealthStatus::healthy);
+  ModeMatrix pi = ModeMatrix::Zero();
+  for (int a = 0; a < kModeCount; ++a)
+    for (int b = 0; b < kModeCount; ++b) {
+      const int from = static_cast<int>(status_of_mode(a)) - 1, to = static_cast<int>(status_of_mode(b)) - 1;
+      if (is_drift_mode(a)) pi(a, b) = b == a ? 1.0 - end : b == healthy ? end : 0.0;
+      else if (is_drift_mode(b)) pi(a, b) = a == healthy ? onset : 0.0;
+      else if (a == b) pi(a, b) = settings.transition(from, to);
+      else if (from != to) pi(a, b) = settings.transition(from, to) / sharing_modes(status_of_mode(b));
+    }
+  if constexpr (DriftBranch) pi(healthy, healthy) -= onset * kDriftVariantCount;
+  return pi;
+}
+
+template <bool StuckBranch, bool DriftBranch>
+auto BasicShsModel<StuckBranch, DriftBranch>::initial_probabilities(const EstimatorSettings& settings, double T)
+    -> ModeVector {
+  // As the transition: the drifting modes start at their onset probability, the others share
+  // their status's.
+  const double onset = step_probability(settings.drift_onset_rate, T);
+  ModeVector mu;
+  for (int a = 0; a < kModeCount; ++a) {
+    const HealthStatus status = status_of_mode(a);
+    const double share = settings.initial_probabilities[static_cast<int>(status) - 1] / sharing_modes(status);
+    mu[a] = is_drift_mode(a) ? onset : share;
+  }
+  return mu;
+}
+
+template class BasicShsModel<false, false>;
+template class BasicShsModel<true, false>;
+template class BasicShsModel<false, true>;
+template class BasicShsModel<true, true>;
 
 }  // namespace copterhealth::multicopter

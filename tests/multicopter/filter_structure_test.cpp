@@ -247,13 +247,11 @@ TEST(FilterStructure, ImmOverTheFirstSecondsAgreesWithTheGeneralPath) {
   const WithStructure model{StuckAwareShsModel(scenario)};
   const WithoutStructure general{StuckAwareShsModel(scenario)};
   const StateCovariance P0 = scenario.measurement_std.variances().asDiagonal();
+  const auto pi = StuckAwareShsModel::transition_matrix(scenario.estimator, scenario.T);
+  const auto mu0 = StuckAwareShsModel::initial_probabilities(scenario.estimator, scenario.T);
   for (const auto& options : {classic_imm_options(scenario), modified_imm_options(scenario)}) {
-    hybrid::Imm<WithStructure> fast(model, options, StuckAwareShsModel::transition_matrix(scenario.estimator),
-                                         StuckAwareShsModel::initial_probabilities(scenario.estimator),
-                                         scenario.initial_state, P0);
-    hybrid::Imm<WithoutStructure> reference(general, options, StuckAwareShsModel::transition_matrix(scenario.estimator),
-                                            StuckAwareShsModel::initial_probabilities(scenario.estimator),
-                                            scenario.initial_state, P0);
+    hybrid::Imm<WithStructure> fast(model, options, pi, mu0, scenario.initial_state, P0);
+    hybrid::Imm<WithoutStructure> reference(general, options, pi, mu0, scenario.initial_state, P0);
     double worst_mean = 0.0, worst_probability = 0.0;
     std::size_t worst_step = 0;
     for (std::size_t k = 0; k < u.size(); ++k) {

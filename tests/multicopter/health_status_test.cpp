@@ -40,6 +40,45 @@ TEST(StatusTable, StatusesAreNumberedFromOneHealthyFirstEachAnomalyWithItsSensor
   EXPECT_EQ(rows_of(Sensor::compass)[0], kPsi);
 }
 
+TEST(StatusTable, DriftingModesFollowTheStuckOnesAndKeepTheirOwnRates) {
+  using Model = StuckAndDriftAwareShsModel;
+  static_assert(Model::kModeCount == kHealthStatusCount + kStuckVariantCount + kDriftVariantCount);
+  EXPECT_EQ(Model::status_of_mode(7), HealthStatus::gps);
+  EXPECT_EQ(Model::status_of_mode(8), HealthStatus::barometer);
+  Scenario scenario;
+  const Model model(scenario);
+  for (int mode = 0; mode < Model::kModeCount; ++mode) {
+    const auto& observation = model.observation(mode);
+    EXPECT_EQ(observation.has_drift_rows, Model::is_drift_mode(mode)) << "mode " << mode;
+    if (!Model::is_drift_mode(mode)) continue;
+    EXPECT_EQ(observation.suspect.count(), 0);
+    const StatusInfo& info = status_info(Model::status_of_mode(mode));
+    EXPECT_EQ(observation.drift.count(), static_cast<Eigen::Index>(info.rows.size()));
+    EXPECT_EQ(observation.drift_step, scenario.T);
+    const double expected = info.drift_rate * info.drift_rate * scenario.T / kDriftRiseTime;
+    EXPECT_NEAR(observation.drift_rate_variance[info.rows[0]], expected, 1e-18);
+  }
+  // Rows sum to 1; a drifting mode is entered from the healthy mode only and left for it only; the
+  // other modes keep the rates they have without the drift branch.
+  const auto pi = Model::transition_matrix(scenario.estimator, scenario.T);
+  const auto without = StuckAwareShsModel::transition_matrix(scenario.estimator, scenario.T);
+  const double onset = 1.0 - std::exp(-scenario.estimator.drift_onset_rate * scenario.T);
+  const double end = 1.0 - std::exp(-scenario.estimator.drift_end_rate * scenario.T);
+  for (int a = 0; a < Model::kModeCount; ++a) {
+    EXPECT_NEAR(pi.row(a).sum(), 1.0, 1e-15) << "row " << a;
+    for (int b = 0; b < Model::kModeCount; ++b) {
+      if (Model::is_drift_mode(a)) {
+        EXPECT_EQ(pi(a, b), b == a ? 1.0 - end : b == 0 ? end : 0.0);
+      } else if (Model::is_drift_mode(b)) {
+        EXPECT_EQ(pi(a, b), a == 0 ? onset : 0.0);
+      } else if (a != 0 || b != 0) {
+        EXPECT_EQ(pi(a, b), without(a, b)) << a << " " << b;
+      }
+    }
+  }
+  EXPECT_NEAR(pi(0, 0), without(0, 0) - kDriftVariantCount * onset, 1e-15);
+}
+
 TEST(StatusTable, ModelModesFollowTheTable) {
   EXPECT_EQ(ShsModel::kModeCount, kHealthStatusCount);
   EXPECT_EQ(StuckAwareShsModel::kModeCount, kHealthStatusCount + kStuckVariantCount);

@@ -44,15 +44,20 @@ struct StatusInfo {
   /// Default anomaly variance V of the suspect rows [unit^2] ([choice]: the big-noise variances
   /// of Table 5; scenario key estimator.anomaly_variance.<name>).
   double anomaly_variance;
+  /// The drift-aware model gives the status a third mode, its sensor drifting (docs/drift.md),
+  /// whose bias's rate may reach drift_rate [unit/s] within a second ([choice]: the fastest slow
+  /// drift of interest; scenario key estimator.drift_rate.<name>).
+  bool drift_variant;
+  double drift_rate;
 };
 
 inline constexpr std::array<StatusInfo, 4> kStatusTable = {{
-    {HealthStatus::healthy, "healthy", "healthy", "#2ca02c", std::nullopt, {}, false, 0.0},
-    {HealthStatus::gps, "gps", "GPS anomaly", "#9467bd", Sensor::gps, detail::kGpsRows, true, 2.2},
+    {HealthStatus::healthy, "healthy", "healthy", "#2ca02c", std::nullopt, {}, false, 0.0, false, 0.0},
+    {HealthStatus::gps, "gps", "GPS anomaly", "#9467bd", Sensor::gps, detail::kGpsRows, true, 2.2, true, 0.2},
     {HealthStatus::barometer, "baro", "barometer anomaly", "#8c564b", Sensor::barometer, detail::kBarometerRows,
-     true, 2.2},
+     true, 2.2, true, 0.1},
     {HealthStatus::compass, "compass", "compass anomaly", "#e377c2", Sensor::compass, detail::kCompassRows, true,
-     0.3},
+     0.3, false, 0.0},
 }};
 
 /// S, the number of statuses; the sensors are the S - 1 anomaly statuses' sensors, in table order.
@@ -63,7 +68,8 @@ inline constexpr int kSensorCount = kHealthStatusCount - 1;
 /// (tumbling, falling freely, hitting the ground), where no sensor is to blame. It has no mode
 /// and no mu column; flight.csv's mode_id carries it as S + 1.
 inline constexpr StatusInfo kOutOfEnvelopeInfo = {
-    HealthStatus::out_of_envelope, "envelope", "out of envelope", "#000000", std::nullopt, {}, false, 0.0};
+    HealthStatus::out_of_envelope, "envelope", "out of envelope", "#000000", std::nullopt, {}, false, 0.0, false,
+    0.0};
 inline constexpr int kOutOfEnvelope = static_cast<int>(kStatusTable.size()) + 1;
 static_assert(static_cast<int>(HealthStatus::out_of_envelope) == kOutOfEnvelope);
 
@@ -129,6 +135,13 @@ struct StatusEstimate {
 inline constexpr int kStuckVariantCount = [] {
   int count = 0;
   for (const StatusInfo& info : kStatusTable) count += info.stuck_variant;
+  return count;
+}();
+
+/// The number of statuses with a drift variant.
+inline constexpr int kDriftVariantCount = [] {
+  int count = 0;
+  for (const StatusInfo& info : kStatusTable) count += info.drift_variant;
   return count;
 }();
 

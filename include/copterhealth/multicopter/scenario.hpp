@@ -72,6 +72,20 @@ struct EstimatorSettings {
   bool stuck_branch = true;
   /// Standard deviation of a stuck reading's repetition, relative to the nominal one [choice].
   double stuck_std_ratio = 1e-3;
+  /// The drift branch of the IMMs (beyond the paper, docs/drift.md): a drifting mode for each
+  /// status with a drift variant; false: none.
+  bool drift_branch = false;
+  /// The drift rate a drifting mode's bias may reach within kDriftRiseTime, per sensor in the
+  /// order of kSensors [unit/s] (read for the sensors with a drift variant); the defaults are the
+  /// status table's.
+  std::array<double, kSensorCount> drift_rate;
+  /// How often a drift starts and ends [1/s] (docs/drift.md): a drifting mode is entered from the
+  /// healthy one only, at drift_onset_rate, and left for it at drift_end_rate; the paper's
+  /// statuses' rates (`transition`) do not apply to it. The end rate is in effect the evidence
+  /// a drifting mode must show to be kept: drift_end_rate nats a second more than the healthy
+  /// mode's likelihood gives.
+  double drift_onset_rate = 0.01;
+  double drift_end_rate = 8.0;
   /// Units of the measurement rows inside the estimators (a unit-dependence check) [choice].
   MeasurementUnits measurement_units = MeasurementUnits::si;
 

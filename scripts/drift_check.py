@@ -1,0 +1,91 @@
+#!/usr/bin/env python3
+"""The drift branch's figures on the `ramp` scenario (docs/drift.md): flies seeds 1..RUNS with
+`copterhealth run` and prints, per estimator, the position RMSE, the identification in the two
+drift intervals (GPS 50-60 s, barometer 70-90 s), the false alarms on the healthy steps after the
+GPS drift (from 60 s), the first recognition after each drift's onset, and the mean H over the
+steps where the true position is outside the health set.
+
+    python3 scripts/drift_check.py --cli build/copterhealth --out drift-check --set estimator.drift_branch=true
+"""
+import argparse
+import csv
+import math
+import os
+import statistics
+import subprocess
+import sys
+
+DRIFTS = {"gps": (50.0, 60.0, 2), "baro": (70.0, 90.0, 3)}  # interval [s] and status (ramp.yaml)
+ESTIMATORS = ["classic_imm", "modified_imm"]
+
+
+def flight_figures(path, eps):
+    rows = list(csv.DictReader(open(path)))
+    squared = 0.0
+    drift = {name: [0, 0, None] for name in DRIFTS}  # right, steps, first recognition [s after onset]
+    false_alarms = healthy = 0
+    outside = []
+    for row in rows:
+        t = float(row["t"])
+        truth = int(row["mode_true"])
+        verdict = int(row["mode_id"]) if row["mode_id"] else 0
+        squared += sum((float(row["est_p" + c]) - float(row["p" + c])) ** 2 for c in "xyz")
+        for name, (start, end, status) in DRIFTS.items():
+            if start <= t < end:
+                drift[name][1] += 1
+                if verdict == status:
+                    drift[name][0] += 1
+                    if drift[name][2] is None:
+                        drift[name][2] = t - start
+        if t >= DRIFTS["gps"][1] and truth == 1:
+            healthy += 1
+            false_alarms += verdict not in (0, 1)
+        if math.dist([float(row["p" + c]) for c in "xyz"], [float(row["pM_" + c]) for c in "xyz"]) > eps:
+            outside.append(float(row["H"]))
+    return {"rmse": math.sqrt(squared / len(rows)),
+            "drift": {name: (right / steps, first) for name, (right, steps, first) in drift.items()},
+            "false_alarms": false_alarms / max(healthy, 1), "outside": outside}
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--cli", default="build/copterhealth")
+    parser.add_argument("--out", default="drift-check")
+    parser.add_argument("--runs", type=int, default=20)
+    parser.add_argument("--eps", type=float, default=0.3, help="the health set's radius (ramp.yaml) [m]")
+    parser.add_argument("--set", action="append", default=[], help="scenario override KEY=VALUE (repeatable)")
+    args = parser.parse_args()
+    figures = {name: [] for name in ["ekf"] + ESTIMATORS}
+    for seed in range(1, args.runs + 1):
+        folder = os.path.join(args.out, str(seed))
+        command = [args.cli, "run", "--scenario", "ramp", "--seed", str(seed), "--no-figures", "--out", folder]
+        for override in args.set:
+            command += ["--set", override]
+        done = subprocess.run(command, capture_output=True, text=True)
+        if done.returncode != 0:
+            sys.exit(f"{' '.join(command)} failed ({done.returncode}):\n{done.stderr}")
+        for name in figures:
+            figures[name].append(flight_figures(os.path.join(folder, name, "flight.csv"), args.eps))
+        print(f"\rseed {seed}/{args.runs}", end="", file=sys.stderr, flush=True)
+    print(file=sys.stderr)
+    print("| estimator | RMSE [m] | GPS drift id. | first [s] | baro drift id. | first [s] | "
+          "false alarms after 60 s | steps outside | mean H outside |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for name, flights in figures.items():
+        outside = [h for f in flights for h in f["outside"]]
+        cells = [f"{statistics.mean(f['rmse'] for f in flights):.3f}"]
+        if name == "ekf":
+            cells += ["-"] * 5
+        else:
+            for drift in DRIFTS:
+                cells.append(f"{statistics.mean(f['drift'][drift][0] for f in flights):.3f}")
+                firsts = [f["drift"][drift][1] for f in flights if f["drift"][drift][1] is not None]
+                cells.append(f"{statistics.mean(firsts):.2f} (max {max(firsts):.2f})" if firsts else "never")
+            cells.append(f"{statistics.mean(f['false_alarms'] for f in flights):.4f} "
+                         f"(max {max(f['false_alarms'] for f in flights):.3f})")
+        cells += [str(len(outside)), f"{statistics.mean(outside):.3f}" if outside else "-"]
+        print(f"| {name} | " + " | ".join(cells) + " |")
+
+
+if __name__ == "__main__":
+    main()

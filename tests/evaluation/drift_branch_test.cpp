@@ -1,0 +1,48 @@
+// The drift branch (docs/drift.md): on `ramp` the paper's modes and the stuck ones follow a slow
+// GPS drift into the state and then lock in; a drifting mode with its own bias sees it, keeps the
+// estimate on the truth, and lets go when the GPS is right again.
+#include <gtest/gtest.h>
+
+#include "copterhealth/evaluation/case_study.hpp"
+#include "copterhealth/io/scenario_file.hpp"
+
+namespace copterhealth::evaluation {
+namespace {
+
+struct RampFlight {
+  double gps_drift = -1.0;  // identification accuracy in the GPS drift interval (50-60 s)
+  double after = -1.0;      // ... in the healthy interval after it (60-70 s)
+  double rmse = -1.0;       // position RMSE of the whole flight [m]
+};
+
+RampFlight fly_ramp(bool drift_branch) {
+  const auto scenario = io::load_scenario("ramp", {{"estimator.drift_branch", drift_branch ? "true" : "false"}});
+  const auto flight = fly_and_evaluate(scenario, 1, "modified_imm");
+  const auto& intervals = status_intervals(scenario);
+  RampFlight out;
+  for (std::size_t i = 0; i < intervals.size(); ++i) {
+    if (intervals[i].label == "gps_drift") {
+      out.gps_drift = *flight.metrics->identification_accuracy_per_interval[i];
+      out.after = *flight.metrics->identification_accuracy_per_interval[i + 1];
+    }
+  }
+  out.rmse = flight.metrics->position_rmse;
+  return out;
+}
+
+TEST(DriftBranch, WithoutItASlowGpsDriftLocksTheEstimatorIn) {
+  const RampFlight flight = fly_ramp(false);
+  EXPECT_LT(flight.gps_drift, 0.05);
+  EXPECT_LT(flight.after, 0.05);
+  EXPECT_GT(flight.rmse, 2.0);
+}
+
+TEST(DriftBranch, SeesTheSlowGpsDriftAndLetsGoAfterIt) {
+  const RampFlight flight = fly_ramp(true);
+  EXPECT_GT(flight.gps_drift, 0.85);
+  EXPECT_GT(flight.after, 0.95);
+  EXPECT_LT(flight.rmse, 0.1);
+}
+
+}  // namespace
+}  // namespace copterhealth::evaluation
