@@ -1010,7 +1010,10 @@ bool disc_series(const ReducedBall& disc, std::span<const double> radius_squared
 
 /// The n-point Gauss-Legendre rules on [-1, 1], n = kLegendreLadder[level] (the Jacobi matrix has
 /// k / sqrt(4 k^2 - 1) beside its diagonal, the weights sum to 2), computed when the library is loaded.
-constexpr std::array<int, 4> kLegendreLadder = {16, 24, 32, 48};
+/// Two successive rules from kTrustedLegendreLevel (16 points) on are trusted when they agree; the
+/// ball's rules over its thin axis start there, the box's tensor rules from 8 points.
+constexpr std::array<int, 6> kLegendreLadder = {8, 12, 16, 24, 32, 48};
+constexpr int kTrustedLegendreLevel = 2;
 
 const std::array<QuadratureRule, kLegendreLadder.size()> kLegendreRules = [] {
   std::array<QuadratureRule, kLegendreLadder.size()> rules;
@@ -1072,8 +1075,8 @@ std::optional<Estimate> ball_thin_hermite(const ReducedBall& ball, double tolera
   const double lo = std::max((-1.0 - b) / sigma, -window), hi = std::min((1.0 - b) / sigma, window);
   if (!(lo < hi)) return std::nullopt;
   const ReducedBall disc{2, {ball.sigma[1], ball.sigma[2], 0.0}, {ball.offset[1], ball.offset[2], 0.0}};
-  const int first =
-      cut ? 0 : hermite_start_level((std::abs(b) + 6.0 * sigma) * sigma / (std::sqrt(room) * ball.sigma[1]));
+  const int first = cut ? kTrustedLegendreLevel
+                        : hermite_start_level((std::abs(b) + 6.0 * sigma) * sigma / (std::sqrt(room) * ball.sigma[1]));
   const int last = cut ? static_cast<int>(kLegendreLadder.size()) - 1 : 5;  // 48 or 16 points
   for (int level = first; level < last; ++level) {
     const QuadratureRule coarse = cut ? legendre_rule(level, lo, hi) : hermite_rule(level);
@@ -1272,14 +1275,14 @@ Range restrict(Range range, double slope, double lo, double hi) {
   return {std::max(range.lo, std::min(a, b)), std::min(range.hi, std::max(a, b))};
 }
 
-/// Docs section 4, flights only: the sequential form by tensor Gauss-Legendre rules of 16, 24, 32
-/// and 48 points in z_0 and z_1. Each coordinate's range is cut to the window |z| <= w that holds all
+/// Docs section 4, flights only: the sequential form by tensor Gauss-Legendre rules of 8 to 48
+/// points (kLegendreLadder) in z_0 and z_1. Each coordinate's range is cut to the window |z| <= w that holds all
 /// but kCutMass x `tolerance` of its mass, and to where the levels inside it keep a range of their own
 /// in their windows: a coordinate that moves an inner interval steeply (a thin direction oblique to
 /// the axes) then spans only the narrow band where the inner probability changes, not its whole
 /// window. The ranges come from pairs of faces, so the integrands are analytic on them. Two
-/// successive rules must agree to kHermiteAgreement x `tolerance`; empty when none do, and the full
-/// computation answers.
+/// successive rules must agree to kHermiteAgreement x `tolerance` (three below 16 points); empty when
+/// none do, and the full computation answers.
 std::optional<Estimate> box_legendre(const Matrix3& L, const Vector3& d, double tolerance) {
   const double w = cut_window(tolerance);
   // The shift s_i = sum_{j<i} L_ij z_j that keeps level i's interval |d_i + s_i + L_ii z_i| <= 1
@@ -1302,7 +1305,7 @@ std::optional<Estimate> box_legendre(const Matrix3& L, const Vector3& d, double 
   };
   auto composite = [&](int level, Range range, std::span<const double> breaks, auto&& f) {
     // The slots no break fills stay at range.hi, where they close no piece.
-    std::array<double, 10> cuts;
+    std::array<double, 18> cuts;
     cuts.fill(range.hi);
     cuts[0] = range.lo;
     std::size_t count = 1;
@@ -1311,17 +1314,33 @@ std::optional<Estimate> box_legendre(const Matrix3& L, const Vector3& d, double 
     std::sort(cuts.begin(), cuts.end());
     double total = 0.0;
     for (std::size_t piece = 0; piece + 1 < cuts.size() && cuts[piece] < range.hi; ++piece) {
+      if (cuts[piece + 1] == cuts[piece]) continue;  // a break twice
       const QuadratureRule rule = legendre_rule(level, cuts[piece], cuts[piece + 1]);
       for (std::size_t k = 0; k < rule.count; ++k) total += rule.weights[k] * f(rule.nodes[k]);
     }
     return total;
   };
-  // z_0 turns level 1's interval directly, and the innermost one through L_20 (taken at z_1 = 0).
-  std::array<double, 8> breaks0{};
+  // z_0 turns level 1's interval directly, and the innermost one through L_20: at z_1 = 0, and
+  // along each face of level 1, z_1 = (f - d_1 - L_10 z_0) / L_11, where the innermost interval's
+  // band of change meets the end of z_1's range.
+  std::array<double, 16> breaks0{};
   std::size_t break_count = 0;
-  for (const int i : {1, 2})
-    if (L(i, 0) != 0.0)
-      for (const double cut : crossings(i, 0.0, L(i, 0))) breaks0[break_count++] = cut;
+  auto add = [&](int i, double base, double slope, auto&& keep) {
+    if (slope != 0.0)
+      for (const double cut : crossings(i, base, slope))
+        if (keep(cut)) breaks0[break_count++] = cut;
+  };
+  const auto always = [](double) { return true; };
+  add(1, 0.0, L(1, 0), always);
+  add(2, 0.0, L(2, 0), always);
+  // Along a face the band spans 2 w L_22 / |slope| of z_0: breaks there only where that is narrower
+  // than z_0's own unit scale (wider, the rules resolve it whole) and the face is inside z_1's window.
+  const double slope_along_face = L(2, 0) - L(2, 1) * L(1, 0) / L(1, 1);
+  if (2.0 * w * L(2, 2) < std::abs(slope_along_face))
+    for (const double face : {-1.0, 1.0}) {
+      const auto face_in_window = [&](double z0) { return std::abs((face - d[1] - L(1, 0) * z0) / L(1, 1)) < w; };
+      add(2, L(2, 1) * (face - d[1]) / L(1, 1), slope_along_face, face_in_window);
+    }
   auto sum = [&](int level) {
     return composite(level, r0, std::span<const double>(breaks0.data(), break_count), [&](double z0) {
       const Range r1 = restrict(own(1, L(1, 0) * z0), L(2, 1), reach2.lo - L(2, 0) * z0, reach2.hi - L(2, 0) * z0);
@@ -1333,10 +1352,15 @@ std::optional<Estimate> box_legendre(const Matrix3& L, const Vector3& d, double 
       });
     });
   };
-  double coarse = sum(0);
-  for (int level = 1; level < static_cast<int>(kLegendreLadder.size()); ++level) {
+  // Below kTrustedLegendreLevel three successive rules must agree: two low-order rules can agree by
+  // chance on a tail they both miss (8 and 12 points over a window's far end).
+  double coarser = sum(0), coarse = sum(1);
+  for (int level = 2; level < static_cast<int>(kLegendreLadder.size()); ++level) {
     const double fine = sum(level);
-    if (std::abs(fine - coarse) <= kHermiteAgreement * tolerance) return Estimate{fine, std::abs(fine - coarse)};
+    double difference = std::abs(fine - coarse);
+    if (level - 1 < kTrustedLegendreLevel) difference = std::max(difference, std::abs(coarse - coarser));
+    if (difference <= kHermiteAgreement * tolerance) return Estimate{fine, difference};
+    coarser = coarse;
     coarse = fine;
   }
   return std::nullopt;

@@ -621,19 +621,20 @@ TEST(MixtureProbability, TheGaussHermiteRulesKeepTheToleranceOnRandomHardCompone
   std::cout << "[          ] 400 components: " << hermite << " by Gauss-Hermite, worst difference " << worst << "\n";
 }
 
-TEST(MixtureProbability, TheBoxRulesKeepTheToleranceOnRandomCorrelatedComponents) {
-  // Correlated components near the box's faces (the mean within +-0.15 eps of a face, up to two of
-  // them, spreads 1e-3 to 0.5 eps in ratios to 1e-2): the flights' box against its full computation,
-  // which the references above check; and the marginal bounds settle components well inside or out.
-  Random random(2028);
+/// Correlated components near the box's faces (the mean within +-0.15 eps of a face, up to two of
+/// them, spreads 1e-3 to 0.5 eps in ratios to 1e-2, every `strong`-th to 1e-4): the flights' box
+/// against its full computation, which the references above check. Returns how many the
+/// Gauss-Legendre rules answered.
+int check_box_rules(int trials, int strong, std::uint64_t seed) {
+  Random random(seed);
   int legendre = 0, nested = 0;
   double worst = 0.0;
-  for (int trial = 0; trial < 400; ++trial) {
+  for (int trial = 0; trial < trials; ++trial) {
     const Matrix3 axes = rotation(6.0 * random.uniform(), 3.0 * random.uniform(), 6.0 * random.uniform());
     const double largest = std::pow(10.0, -3.0 + 2.7 * random.uniform());
     Vector3 variances;
     for (int i = 0; i < 3; ++i) {
-      const double ratio = std::pow(10.0, (trial < 300 ? -2.0 : -4.0) * random.uniform());
+      const double ratio = std::pow(10.0, (trial % strong == strong - 1 ? -4.0 : -2.0) * random.uniform());
       variances[i] = largest * ratio * largest * ratio;
     }
     const Matrix3 cov = axes * variances.asDiagonal() * axes.transpose();
@@ -648,7 +649,34 @@ TEST(MixtureProbability, TheBoxRulesKeepTheToleranceOnRandomCorrelatedComponents
     legendre += flight.method == ProbabilityMethod::gauss_legendre ? 1 : 0;
     nested += flight.method == ProbabilityMethod::nested_quadrature ? 1 : 0;
   }
-  EXPECT_GE(legendre, 100);  // the rules answer most of these
+  std::cout << "[          ] " << trials << " box components: " << legendre << " by Gauss-Legendre, " << nested
+            << " by the quadrature, worst difference " << worst << "\n";
+  return legendre;
+}
+
+TEST(MixtureProbability, TheBoxRulesKeepTheToleranceOnRandomCorrelatedComponents) {
+  EXPECT_GE(check_box_rules(400, 4, 2028), 100);  // the rules answer most of these
+  // Two that the rules once got wrong, both from the disabled test below, against the full computation:
+  // a thin oblique direction whose band meets a face of the middle coordinate (off by 1.2e-8 before the
+  // breaks along that face), and a tail where 8 and 12 points agreed by chance (off by 1.4e-9).
+  struct Case {
+    Vector3 mean;
+    Matrix3 cov;
+  };
+  Case band{Vector3(0.22219677822487388, 1.0862152294294334, 0.89037509467937315), Matrix3()};
+  band.cov << 0.0054962133655062423, -0.0041422515312209973, 0.003481055782248792, -0.0041422515312209973,
+      0.0046343077042550248, -0.0033337982796811123, 0.003481055782248792, -0.0033337982796811127,
+      0.0025385102716795963;
+  Case tail{Vector3(-0.86529499602116411, -0.15744011184278334, 1.075184483696801), Matrix3()};
+  tail.cov << 0.00011052187176271756, 2.1919603436373137e-06, -0.00014862559589676934, 2.1919603436373129e-06,
+      2.6715823271089383e-05, 7.4276310928790588e-06, -0.00014862559589676934, 7.4276310928790597e-06,
+      0.00023026600704234717;
+  for (const Case& c : {band, tail}) {
+    const ProbabilityEstimate flight =
+        box_probability_estimate(c.mean, c.cov, Vector3::Zero(), 1.0, kFlightHealthTolerance);
+    EXPECT_EQ(flight.method, ProbabilityMethod::gauss_legendre);
+    EXPECT_NEAR(flight.probability, box_probability(c.mean, c.cov, Vector3::Zero(), 1.0), kFlightHealthTolerance);
+  }
   const Matrix3 cov = 1e-4 * (Matrix3::Identity() + 0.5 * Matrix3::Constant(1.0));
   for (const Vector3& mean : {Vector3(0.5, -0.5, 0.2), Vector3(1.2, 0.0, 0.0)}) {
     const ProbabilityEstimate settled =
@@ -656,8 +684,12 @@ TEST(MixtureProbability, TheBoxRulesKeepTheToleranceOnRandomCorrelatedComponents
     EXPECT_EQ(settled.method, ProbabilityMethod::exact);
     EXPECT_NEAR(settled.probability, box_probability(mean, cov, Vector3::Zero(), 1.0), kFlightHealthTolerance);
   }
-  std::cout << "[          ] 400 box components: " << legendre << " by Gauss-Legendre, " << nested
-            << " by the quadrature, worst difference " << worst << "\n";
+}
+
+// 20 000 such components, a quarter of them strongly anisotropic (about 20 s):
+// --gtest_filter='MixtureProbability.DISABLED_TheBoxRulesKeepTheToleranceOnManyRandomCorrelatedComponents'
+TEST(MixtureProbability, DISABLED_TheBoxRulesKeepTheToleranceOnManyRandomCorrelatedComponents) {
+  check_box_rules(20000, 4, 2028);
 }
 
 TEST(MixtureProbability, TheRulesFollowCutsAndCrossingBoundariesWithoutTheQuadrature) {
