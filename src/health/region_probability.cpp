@@ -1305,7 +1305,7 @@ std::optional<Estimate> box_legendre(const Matrix3& L, const Vector3& d, double 
   };
   auto composite = [&](int level, Range range, std::span<const double> breaks, auto&& f) {
     // The slots no break fills stay at range.hi, where they close no piece.
-    std::array<double, 18> cuts;
+    std::array<double, 10> cuts;
     cuts.fill(range.hi);
     cuts[0] = range.lo;
     std::size_t count = 1;
@@ -1314,33 +1314,17 @@ std::optional<Estimate> box_legendre(const Matrix3& L, const Vector3& d, double 
     std::sort(cuts.begin(), cuts.end());
     double total = 0.0;
     for (std::size_t piece = 0; piece + 1 < cuts.size() && cuts[piece] < range.hi; ++piece) {
-      if (cuts[piece + 1] == cuts[piece]) continue;  // a break twice
       const QuadratureRule rule = legendre_rule(level, cuts[piece], cuts[piece + 1]);
       for (std::size_t k = 0; k < rule.count; ++k) total += rule.weights[k] * f(rule.nodes[k]);
     }
     return total;
   };
-  // z_0 turns level 1's interval directly, and the innermost one through L_20: at z_1 = 0, and
-  // along each face of level 1, z_1 = (f - d_1 - L_10 z_0) / L_11, where the innermost interval's
-  // band of change meets the end of z_1's range.
-  std::array<double, 16> breaks0{};
+  // z_0 turns level 1's interval directly, and the innermost one through L_20 (taken at z_1 = 0).
+  std::array<double, 8> breaks0{};
   std::size_t break_count = 0;
-  auto add = [&](int i, double base, double slope, auto&& keep) {
-    if (slope != 0.0)
-      for (const double cut : crossings(i, base, slope))
-        if (keep(cut)) breaks0[break_count++] = cut;
-  };
-  const auto always = [](double) { return true; };
-  add(1, 0.0, L(1, 0), always);
-  add(2, 0.0, L(2, 0), always);
-  // Along a face the band spans 2 w L_22 / |slope| of z_0: breaks there only where that is narrower
-  // than z_0's own unit scale (wider, the rules resolve it whole) and the face is inside z_1's window.
-  const double slope_along_face = L(2, 0) - L(2, 1) * L(1, 0) / L(1, 1);
-  if (2.0 * w * L(2, 2) < std::abs(slope_along_face))
-    for (const double face : {-1.0, 1.0}) {
-      const auto face_in_window = [&](double z0) { return std::abs((face - d[1] - L(1, 0) * z0) / L(1, 1)) < w; };
-      add(2, L(2, 1) * (face - d[1]) / L(1, 1), slope_along_face, face_in_window);
-    }
+  for (const int i : {1, 2})
+    if (L(i, 0) != 0.0)
+      for (const double cut : crossings(i, 0.0, L(i, 0))) breaks0[break_count++] = cut;
   auto sum = [&](int level) {
     return composite(level, r0, std::span<const double>(breaks0.data(), break_count), [&](double z0) {
       const Range r1 = restrict(own(1, L(1, 0) * z0), L(2, 1), reach2.lo - L(2, 0) * z0, reach2.hi - L(2, 0) * z0);
@@ -1603,22 +1587,34 @@ ProbabilityEstimate box_estimate(const Vector3& mean, const Matrix3& cov, const 
   if (tolerance > 0.0) {  // Docs section 4: the box is the intersection of three slabs |x_i| <= 1
     const double settles_at_one = settles_at_one_within(tolerance), settles_at_zero = settles_at_zero_within(tolerance);
     double outside_some = 0.0, inside_all = 1.0;  // P >= 1 - sum_i P(|x_i| > 1), P <= min_i P(|x_i| <= 1)
+    std::array<double, 3> slab{};
     for (int i = 0; i < 3; ++i) {
       const double sigma = std::sqrt(scaled(i, i));
-      const double slab = sigma > 0.0 ? normal_interval((-1.0 - offset[i]) / sigma, (1.0 - offset[i]) / sigma)
-                                      : (std::abs(offset[i]) <= 1.0 ? 1.0 : 0.0);
-      outside_some += 1.0 - slab;
-      inside_all = std::min(inside_all, slab);
+      slab[i] = sigma > 0.0 ? normal_interval((-1.0 - offset[i]) / sigma, (1.0 - offset[i]) / sigma)
+                            : (std::abs(offset[i]) <= 1.0 ? 1.0 : 0.0);
+      outside_some += 1.0 - slab[i];
+      inside_all = std::min(inside_all, slab[i]);
     }
     if (inside_all <= settles_at_zero) return make(0.0, inside_all, ProbabilityMethod::exact);
     if (outside_some <= settles_at_one) return make(1.0, outside_some, ProbabilityMethod::exact);
+    // The rules take the most constrained coordinate outermost (Genz's variable order, on the
+    // marginals): a box is the same for any order of its coordinates.
+    std::array<int, 3> order{0, 1, 2};
+    std::sort(order.begin(), order.end(), [&](int a, int b) { return slab[a] < slab[b]; });
+    Matrix3 reordered;
+    Vector3 reordered_offset;
+    for (int i = 0; i < 3; ++i) {
+      reordered_offset[i] = offset[order[i]];
+      for (int j = 0; j < 3; ++j) reordered(i, j) = scaled(order[i], order[j]);
+    }
+    const Eigen::LLT<Matrix3> cholesky(reordered);
+    if (cholesky.info() == Eigen::Success)
+      if (const std::optional<Estimate> rules = box_legendre(cholesky.matrixL(), reordered_offset, tolerance))
+        return make(rules->value, rules->error, ProbabilityMethod::gauss_legendre);
   }
   const Eigen::LLT<Matrix3> cholesky(scaled);
   if (cholesky.info() == Eigen::Success) {
     const Matrix3 L = cholesky.matrixL();
-    if (tolerance > 0.0)
-      if (const std::optional<Estimate> rules = box_legendre(L, offset, tolerance))
-        return make(rules->value, rules->error, ProbabilityMethod::gauss_legendre);
     if ((L.diagonal().array().square() >= kSequentialConditioning * scaled.diagonal().array()).all()) {
       const Estimate sequential = box_sequential(L, offset);
       return make(sequential.value, sequential.error, ProbabilityMethod::nested_quadrature);

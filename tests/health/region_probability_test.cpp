@@ -657,8 +657,8 @@ int check_box_rules(int trials, int strong, std::uint64_t seed) {
 TEST(MixtureProbability, TheBoxRulesKeepTheToleranceOnRandomCorrelatedComponents) {
   EXPECT_GE(check_box_rules(400, 4, 2028), 100);  // the rules answer most of these
   // Two that the rules once got wrong, both from the disabled test below, against the full computation:
-  // a thin oblique direction whose band meets a face of the middle coordinate (off by 1.2e-8 before the
-  // breaks along that face), and a tail where 8 and 12 points agreed by chance (off by 1.4e-9).
+  // a thin oblique direction whose band met a face of the middle coordinate (off by 1.2e-8 with the
+  // coordinates in their own order), and a tail where 8 and 12 points agreed by chance (off by 1.4e-9).
   struct Case {
     Vector3 mean;
     Matrix3 cov;
