@@ -30,6 +30,7 @@ struct TextbookUpdate {
   Eigen::VectorXd x;
   Eigen::MatrixXd P;
   double log_likelihood;
+  double quadratic;  // r^T S^-1 r
 };
 
 TextbookUpdate textbook_update(const Eigen::VectorXd& x, const Eigen::MatrixXd& P, const Eigen::MatrixXd& H,
@@ -45,13 +46,8 @@ TextbookUpdate textbook_update(const Eigen::VectorXd& x, const Eigen::MatrixXd& 
   const Eigen::MatrixXd S = H_used * P * H_used.transpose() + R_used;
   const Eigen::MatrixXd K = P * H_used.transpose() * S.inverse();
   const double quadratic = r.dot(S.inverse() * r);
-  return {x + K * r, P - K * S * K.transpose(), -0.5 * (quadratic + std::log(S.determinant()) + m * kLog2Pi)};
-}
-
-/// The likelihood of the given rows, residuals taken at x (no update).
-double textbook_log_likelihood(const Eigen::VectorXd& x, const Eigen::MatrixXd& P, const Eigen::MatrixXd& H,
-                               const Eigen::MatrixXd& R, const Eigen::VectorXd& y, const std::vector<int>& rows) {
-  return textbook_update(x, P, H, R, y, rows).log_likelihood;
+  return {x + K * r, P - K * S * K.transpose(), -0.5 * (quadratic + std::log(S.determinant()) + m * kLog2Pi),
+          quadratic};
 }
 
 void expect_near_matrix(const Eigen::MatrixXd& actual, const Eigen::MatrixXd& expected, double tolerance) {
@@ -135,6 +131,7 @@ TEST(EkfUpdate, DropRemovesSuspectRowsFromUpdateAndLikelihood) {
   expect_near_matrix(x, expected.x, 1e-13);
   expect_near_matrix(P, expected.P, 1e-13);
   EXPECT_NEAR(report.log_likelihood, expected.log_likelihood, 1e-13);
+  EXPECT_NEAR(report.innovation_square, expected.quadratic, 1e-13);
 }
 
 TEST(EkfUpdate, InflateKeepsSuspectRowsWithAnomalyVariance) {
@@ -153,6 +150,7 @@ TEST(EkfUpdate, InflateKeepsSuspectRowsWithAnomalyVariance) {
   expect_near_matrix(x, expected.x, 1e-13);
   expect_near_matrix(P, expected.P, 1e-13);
   EXPECT_NEAR(report.log_likelihood, expected.log_likelihood, 1e-13);
+  EXPECT_NEAR(report.innovation_square, expected.quadratic, 1e-12);
 }
 
 TEST(EkfUpdate, DiscardUpdatesLikeDropAndScoresLikeInflate) {
@@ -161,7 +159,9 @@ TEST(EkfUpdate, DiscardUpdatesLikeDropAndScoresLikeInflate) {
   Eigen::MatrixXd R_inflated = R;
   R_inflated(0, 0) += 4.0;
   const TextbookUpdate expected_state = textbook_update(c.x, c.P, H, R, c.y, {1, 2});
-  const double expected_log_likelihood = textbook_log_likelihood(c.x, c.P, H, R_inflated, c.y, {0, 1, 2});
+  // The likelihood of all rows, residuals taken at the prior (the textbook update's score).
+  const TextbookUpdate expected_score = textbook_update(c.x, c.P, H, R_inflated, c.y, {0, 1, 2});
+  const double expected_log_likelihood = expected_score.log_likelihood;
   Vector<3> x = c.x;
   Covariance<3> P = c.P;
   const UpdateReport report = ekf_update(c.model, 1, ObservationPolicy::discard, c.y, x, P);
@@ -171,6 +171,7 @@ TEST(EkfUpdate, DiscardUpdatesLikeDropAndScoresLikeInflate) {
   expect_near_matrix(x, expected_state.x, 1e-13);
   expect_near_matrix(P, expected_state.P, 1e-13);
   EXPECT_NEAR(report.log_likelihood, expected_log_likelihood, 1e-13);
+  EXPECT_NEAR(report.innovation_square, expected_score.quadratic, 1e-12);
 
   // The three policies really differ on this case: the GPS reading leaks into the inflate
   // estimate only, and the likelihoods of drop (2 rows) and discard (3 rows) are not comparable.

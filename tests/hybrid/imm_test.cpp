@@ -251,6 +251,76 @@ TEST(Imm, ProbabilitiesAndCovariancesStayValidForEveryOptionOnAFaultyFlight) {
       }
 }
 
+/// A flight of SensorFaultModel without a modelled fault, the two position sensors offset by +3 m
+/// and -3 m in steps [300, 500): no mode explains that (each anomaly mode distrusts one sensor, and
+/// no state agrees with both).
+std::vector<Vector<3>> opposite_offsets_flight(const SensorFaultModel& model, std::uint64_t seed) {
+  Random random(seed);
+  std::vector<Vector<3>> measurements;
+  Vector<3> x(0.0, 1.0, 0.0);
+  for (int k = 0; k < 900; ++k) {
+    x = model.transition(0, x, {}) + random.normal<3>(model.process_noise(0).diagonal());
+    Vector<3> y = model.observation(0).H * x + random.normal<3>(model.observation(0).R.diagonal());
+    if (k >= 300 && k < 500) y += Vector<3>(3.0, -3.0, 0.0);
+    y[2] = wrap_to_pi(y[2]);
+    measurements.push_back(y);
+  }
+  return measurements;
+}
+
+TEST(Imm, SelfAwarenessFlagsOnlyDataNoModeExplains) {
+  const SensorFaultModel model;
+  const Vector<4> mu0(0.97, 0.01, 0.01, 0.01);
+  const Vector<3> x0(0.0, 1.0, 0.0);
+  const Covariance<3> P0 = Vector<3>(0.01, 0.01, 0.001).asDiagonal();
+  ImmOptions aware = modified_imm_options();
+  aware.consistency_memory = 50.0;
+  aware.unexplained_ratio = 2.0;
+  // The modelled faults (noise of variance V on one sensor at a time) are explained at every step.
+  {
+    const testing::SensorFaultFlight flight = testing::simulate_sensor_faults(model, 1200, 21);
+    Imm<SensorFaultModel> imm(model, aware, testing::paper_transition(), mu0, x0, P0);
+    double largest = 0.0;
+    for (std::size_t k = 0; k < flight.measurements.size(); ++k) {
+      imm.step({}, flight.measurements[k]);
+      ASSERT_FALSE(imm.unexplained());
+      ASSERT_EQ(imm.uncertainty_scale(), 1.0);
+      if (k >= 50) largest = std::max(largest, imm.consistency());  // once the window has filled
+    }
+    EXPECT_LT(largest, 1.6);
+  }
+  // Opposite offsets of the two position sensors: unexplained from their onset to within a few
+  // windows of their end; no mode is recognised then, and the health degree is to be read with a
+  // covariance scaled by the excess (residuals of metres against a state variance of about 1e-3). The statistic never moves the estimate: without the threshold it is the same.
+  const std::vector<Vector<3>> measurements = opposite_offsets_flight(model, 7);
+  ImmOptions measured_only = aware;
+  measured_only.unexplained_ratio = 0.0;
+  Imm<SensorFaultModel> imm(model, aware, testing::paper_transition(), mu0, x0, P0);
+  Imm<SensorFaultModel> plain(model, modified_imm_options(), testing::paper_transition(), mu0, x0, P0);
+  Imm<SensorFaultModel> measured(model, measured_only, testing::paper_transition(), mu0, x0, P0);
+  int unexplained_in_fault = 0, unexplained_outside = 0;
+  for (std::size_t k = 0; k < measurements.size(); ++k) {
+    imm.step({}, measurements[k]);
+    plain.step({}, measurements[k]);
+    measured.step({}, measurements[k]);
+    ASSERT_EQ(measured.mean(), plain.mean());
+    ASSERT_EQ(measured.recognised_mode(), plain.recognised_mode());
+    ASSERT_FALSE(measured.unexplained());
+    if (imm.unexplained()) {
+      EXPECT_EQ(imm.recognised_mode(), -1);
+      EXPECT_GT(imm.uncertainty_scale(), 10.0) << "step " << k;
+    } else {
+      EXPECT_EQ(imm.uncertainty_scale(), 1.0);
+    }
+    const bool in_fault = k >= 330 && k < 500;
+    if (in_fault) unexplained_in_fault += imm.unexplained();
+    if (k < 300 || k >= 700) unexplained_outside += imm.unexplained();
+  }
+  EXPECT_GE(unexplained_in_fault, 160);  // of 170
+  EXPECT_EQ(unexplained_outside, 0);
+  EXPECT_EQ(imm.recognised_mode(), 0);  // healthy again at the end
+}
+
 TEST(Imm, ProbabilitiesAndCovariancesStayValidOnALongRandomRun) {
   // A 12-state, 12-measurement, 4-mode random model over 5000 steps of a switching truth.
   const auto modes = testing::random_linear_modes(12, 12, 4, 17);

@@ -149,6 +149,7 @@ TEST(FilterStructure, SequentialUpdateMatchesTheBatchUpdate) {
         ASSERT_EQ(reference.status, hybrid::FilterStatus::ok);
         EXPECT_EQ(fast.update_rows, reference.update_rows);
         EXPECT_EQ(fast.likelihood_rows, reference.likelihood_rows);
+        EXPECT_NEAR(fast.innovation_square, reference.innovation_square, 1e-10 * (1.0 + reference.innovation_square));
         EXPECT_NEAR(fast.log_likelihood, reference.log_likelihood, 1e-10 * (1.0 + std::abs(reference.log_likelihood)))
             << "mode " << mode << " policy " << hybrid::to_string(policy);
         EXPECT_LE((x_fast - x_general).cwiseAbs().maxCoeff(), 1e-13 * (1.0 + x_general.cwiseAbs().maxCoeff()));

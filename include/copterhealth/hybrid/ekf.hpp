@@ -63,6 +63,9 @@ struct UpdateReport {
   double log_likelihood = 0.0;
   int update_rows = 0;      // rows of y that moved the state
   int likelihood_rows = 0;  // rows of y scored by the likelihood (m_used of its 2 pi constant)
+  /// r^T S^-1 r over the likelihood's rows: chi-square with likelihood_rows degrees of freedom
+  /// when the mode explains the data (the consistency test of docs/imm.md, "Self-awareness").
+  double innovation_square = 0.0;
 };
 
 using copterhealth::wrap_angle;  // angular residuals (core/angle.hpp)
@@ -122,10 +125,11 @@ void mask_innovation(const Observation<N, M>& observation, const Vector<M>& resi
 /// r^T S^-1 r = |L^-1 r|^2 and log det S = 2 sum log L_ii. Masked rows have L_ii = 1, r_i = 0.
 template <int M>
 double gaussian_log_density(const Eigen::LLT<Covariance<M>>& S_factor, const Vector<M>& residual,
-                            int rows) {
+                            int rows, double& quadratic) {
   const Vector<M> whitened = S_factor.matrixL().solve(residual);
   const double log_det = 2.0 * S_factor.matrixLLT().diagonal().array().log().sum();
-  return -0.5 * (whitened.squaredNorm() + log_det + rows * std::log(2.0 * std::numbers::pi));
+  quadratic = whitened.squaredNorm();
+  return -0.5 * (quadratic + log_det + rows * std::log(2.0 * std::numbers::pi));
 }
 
 /// ekf_update for H = I and diagonal R (Observation::identity_H, diagonal_R): the rows taken one
@@ -224,6 +228,7 @@ UpdateReport sequential_update(const Observation<N, M>& observation, Observation
     }
   }
   report.likelihood_rows = rows;
+  report.innovation_square = quadratic;
   report.log_likelihood =
       -0.5 * (quadratic + log_det + rows * std::log(2.0 * std::numbers::pi)) + extra_log_likelihood;
   if (!std::isfinite(report.log_likelihood)) return fail(FilterStatus::non_finite);
@@ -323,7 +328,8 @@ UpdateReport update_in_place(const Model& model, int mode, ObservationPolicy pol
   // A stuck row's reading carries no information on the state: from here on it counts as absent.
   // With no previous fresh reading (the first one) "stuck" cannot be told from "working": the row
   // is then scored as an ordinary one, so that every mode's likelihood keeps the same dimension.
-  double stuck_log_likelihood = 0.0;
+  double stuck_log_likelihood = 0.0, stuck_quadratic = 0.0;
+  int stuck_rows = 0;
   if (observation.has_stuck_rows) {
     for (Eigen::Index i = 0; i < m; ++i) {
       if (!has_reading[i] || !observation.stuck[i]) continue;
@@ -332,11 +338,18 @@ UpdateReport update_in_place(const Model& model, int mode, ObservationPolicy pol
       const double change = y[i] - (*previous_reading)[i];
       const double variance = observation.stuck_variance[i];
       stuck_log_likelihood -= 0.5 * (change * change / variance + std::log(2.0 * std::numbers::pi * variance));
+      stuck_quadratic += change * change / variance;
+      ++stuck_rows;
     }
   }
   if constexpr (N == M && N != Eigen::Dynamic) {
-    if (observation.identity_H && observation.diagonal_R)
-      return detail::sequential_update(observation, policy, residual, has_reading, stuck_log_likelihood, x, P);
+    if (observation.identity_H && observation.diagonal_R) {
+      UpdateReport report =
+          detail::sequential_update(observation, policy, residual, has_reading, stuck_log_likelihood, x, P);
+      report.innovation_square += stuck_quadratic;
+      report.likelihood_rows += stuck_rows;
+      return report;
+    }
   }
   const RowMask<M> suspect_reading = has_reading && observation.suspect;
 
@@ -369,12 +382,16 @@ UpdateReport update_in_place(const Model& model, int mode, ObservationPolicy pol
       return report;
     }
     report.likelihood_rows = full.rows;
-    report.log_likelihood = detail::gaussian_log_density(S_full_factor, full.residual, full.rows);
+    report.log_likelihood =
+        detail::gaussian_log_density(S_full_factor, full.residual, full.rows, report.innovation_square);
   } else {
     report.likelihood_rows = update.rows;
-    report.log_likelihood = detail::gaussian_log_density(S_factor, update.residual, update.rows);
+    report.log_likelihood =
+        detail::gaussian_log_density(S_factor, update.residual, update.rows, report.innovation_square);
   }
   report.log_likelihood += stuck_log_likelihood;
+  report.innovation_square += stuck_quadratic;
+  report.likelihood_rows += stuck_rows;
   if (!std::isfinite(report.log_likelihood)) {
     report.status = FilterStatus::non_finite;
     report.log_likelihood = -std::numeric_limits<double>::infinity();
@@ -414,6 +431,7 @@ void score_drift_rows(const Observation<N, M>& observation, const Vector<M>& y, 
     if (observation.angular[i]) e = wrap_angle(e, observation.full_turn);
     const double s = observation.H.row(i).dot(P * observation.H.row(i).transpose()) + observation.R(i, i) + variance;
     report.log_likelihood -= 0.5 * (e * e / s + std::log(2.0 * std::numbers::pi * s));
+    report.innovation_square += e * e / s;
     ++report.likelihood_rows;
     const double gain = variance / s, rate_gain = bias.covariance[i] / s;
     bias.mean[i] += gain * e;

@@ -22,6 +22,7 @@
 // chain gives it no inflow (a zero column of Pi, or a chain near the identity).
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -98,6 +99,11 @@ class Imm {
     log_mu_ = mu_.array().log().matrix();
     log_predicted_ = log_mu_;
     log_likelihood_ = ModeVector::Zero(mode_count_);
+    innovation_square_ = ModeVector::Zero(mode_count_);
+    innovation_rows_ = ModeVector::Zero(mode_count_);
+    const Measurement no_rows = Measurement::Zero(model_.measurement_dim());
+    row_square_ = row_variance_ = row_state_variance_ = per_mode_filled<kModeCount>(mode_count_, no_rows);
+    row_square_sum_ = row_variance_sum_ = row_state_variance_sum_ = no_rows;
     mixing_ = TransitionMatrix::Zero(mode_count_, mode_count_);
     // Table 3 step 5.1 needs q(k-1) before any mode has been recognised: the mode that mu(0)
     // makes most likely.
@@ -134,16 +140,22 @@ class Imm {
     if (!predicted_) throw std::logic_error("Imm::update: predict() must come first in every cycle");
     predicted_ = false;
     status_ = FilterStatus::ok;
+    if (options_.consistency_memory > 0.0)
+      for (int j = 0; j < mode_count_; ++j) row_evidence(j, y);
     for (int j = 0; j < mode_count_; ++j) {
       const std::size_t jj = index(j);
       const UpdateReport report = ekf_update(model_, j, options_.policy, y, x_[jj], P_[jj], &last_reading_, &bias_[jj]);
       log_likelihood_[j] = report.log_likelihood;  // -inf on failure: the mode is not believed
       if (report.status != FilterStatus::ok && status_ == FilterStatus::ok) status_ = report.status;
+      const bool scored = report.status == FilterStatus::ok;
+      innovation_square_[j] = scored ? report.innovation_square : 0.0;
+      innovation_rows_[j] = scored ? report.likelihood_rows : 0.0;
     }
     // The last fresh reading of every row, for modes that explain a row as stuck.
     for (Eigen::Index i = 0; i < y.size(); ++i)
       if (!std::isnan(y[i])) last_reading_[i] = y[i];
     update_mode_probabilities();
+    if (options_.consistency_memory > 0.0) update_consistency();
     fuse();
     recognise_mode();
     if (options_.transition_update == TransitionUpdate::relabel) update_transition_matrix();
@@ -168,6 +180,19 @@ class Imm {
   double mode_log_likelihood(int mode) const { return log_likelihood_[mode]; }
   /// Mode j's estimate of the biases of its drifting rows (zero for a mode without such rows).
   const RowBias<Model::kMeasurementDim>& mode_bias(int mode) const { return bias_[index(mode)]; }
+  /// Self-awareness (ImmOptions::consistency_memory; docs/imm.md): the windowed normalised
+  /// innovation squared per degree of freedom of the most probable mode of each step, about 1
+  /// when the modes explain the data; NaN when off or before any reading.
+  double consistency() const { return consistency_; }
+  /// Whether no mode explains the data: consistency() above ImmOptions::unexplained_ratio once
+  /// the window has filled. No mode is then recognised.
+  bool unexplained() const { return unexplained_; }
+  /// The factor the modes' covariances are to be read with for the health degree while
+  /// unexplained, else 1: the excess of the windowed innovation power over its prediction laid on
+  /// the state, max_i 1 + max(0, sum r_i^2 - sum S_ii) / sum (H P H^T)_ii over the rows of each
+  /// step's most probable mode (S with V on its suspect rows; stuck and drifting rows left out).
+  /// The filter itself does not use it.
+  double uncertainty_scale() const { return unexplained_ ? uncertainty_scale_ : 1.0; }
   /// Pi(k), the matrix the next cycle mixes with (changes only under TransitionUpdate::relabel).
   const TransitionMatrix& transition() const { return transition_; }
   FilterStatus status() const { return status_; }
@@ -295,7 +320,60 @@ class Imm {
   void recognise_mode() {
     int most_likely = 0;
     const double largest = mu_.maxCoeff(&most_likely);
-    recognised_mode_ = largest >= options_.recognition_threshold ? most_likely : -1;
+    recognised_mode_ = largest >= options_.recognition_threshold && !unexplained_ ? most_likely : -1;
+  }
+
+  /// Mode j's residual r_i^2, its predicted variance S_ii and the state's part (H P H^T)_ii of it
+  /// at its prediction, row by row (zero for rows without a reading, stuck or drifting rows).
+  void row_evidence(int j, const Measurement& y) {
+    const std::size_t jj = index(j);
+    const auto& observation = model_.observation(j);
+    for (Eigen::Index i = 0; i < y.size(); ++i) {
+      const bool skipped = std::isnan(y[i]) || (observation.has_stuck_rows && observation.stuck[i]) ||
+                           (observation.has_drift_rows && observation.drift[i]);
+      double r = 0.0, state = 0.0;
+      if (!skipped) {
+        if (observation.identity_H) {  // H = I: row i reads state i
+          r = y[i] - x_[jj][i];
+          state = P_[jj](i, i);
+        } else {
+          r = y[i] - observation.H.row(i).dot(x_[jj]);
+          state = observation.H.row(i).dot(P_[jj] * observation.H.row(i).transpose());
+        }
+        if (observation.angular[i]) r = wrap_angle(r, observation.full_turn);
+      }
+      row_square_[jj][i] = r * r;
+      row_state_variance_[jj][i] = state;
+      row_variance_[jj][i] =
+          skipped ? 0.0 : state + observation.R(i, i) + (observation.suspect[i] ? observation.anomaly_variance[i] : 0.0);
+    }
+  }
+
+  /// The window of the consistency test: each step adds the r^T S^-1 r and the degrees of freedom
+  /// of the mode most probable after it, so the test follows the mode the filter believes in at
+  /// each step (a window per mode would carry, into a status that has just begun, the evidence of
+  /// the steps before it was the right one; weighting all modes by mu_j would let an unlikely mode's
+  /// huge residuals dominate). Exponential forgetting, memory consistency_memory steps.
+  void update_consistency() {
+    const double keep = 1.0 - 1.0 / std::max(options_.consistency_memory, 1.0);
+    int best = 0;
+    mu_.maxCoeff(&best);
+    innovation_square_sum_ = keep * innovation_square_sum_ + innovation_square_[best];
+    innovation_rows_sum_ = keep * innovation_rows_sum_ + innovation_rows_[best];
+    const std::size_t b = index(best);
+    row_square_sum_ = keep * row_square_sum_ + row_square_[b];
+    row_variance_sum_ = keep * row_variance_sum_ + row_variance_[b];
+    row_state_variance_sum_ = keep * row_state_variance_sum_ + row_state_variance_[b];
+    uncertainty_scale_ = 1.0;
+    for (Eigen::Index i = 0; i < row_square_sum_.size(); ++i)
+      if (row_state_variance_sum_[i] > 0.0)
+        uncertainty_scale_ = std::max(uncertainty_scale_, 1.0 + std::max(0.0, row_square_sum_[i] - row_variance_sum_[i]) /
+                                                                   row_state_variance_sum_[i]);
+    consistency_ = innovation_rows_sum_ > 0.0 ? innovation_square_sum_ / innovation_rows_sum_
+                                              : std::numeric_limits<double>::quiet_NaN();
+    ++consistency_steps_;
+    unexplained_ = options_.unexplained_ratio > 0.0 && consistency_steps_ >= options_.consistency_memory &&
+                   consistency_ > options_.unexplained_ratio;
   }
 
   /// Table 3 step 5 with our reading of the missing eq. (16) (docs/imm.md): Theta exchanges
@@ -340,6 +418,20 @@ class Imm {
   // could never build up evidence for it.
   PerMode<RowBias<Model::kMeasurementDim>, kModeCount> bias_;
   Measurement last_reading_;         // last fresh (non-NaN) reading of each row; NaN before any
+  // Self-awareness: each mode's r^T S^-1 r and its degrees of freedom this step, and the windowed
+  // sums of the most probable mode's.
+  ModeVector innovation_square_;
+  ModeVector innovation_rows_;
+  double innovation_square_sum_ = 0.0;
+  double innovation_rows_sum_ = 0.0;
+  // Row by row, each mode's r_i^2, S_ii and (H P H^T)_ii this step, and their windowed sums for
+  // the most probable mode of each step (uncertainty_scale()).
+  PerMode<Measurement, kModeCount> row_square_, row_variance_, row_state_variance_;
+  Measurement row_square_sum_, row_variance_sum_, row_state_variance_sum_;
+  double uncertainty_scale_ = 1.0;
+  double consistency_ = std::numeric_limits<double>::quiet_NaN();
+  double consistency_steps_ = 0.0;
+  bool unexplained_ = false;
   int recognised_mode_ = -1;
   int last_recognised_mode_ = 0;  // q(k-1) of Table 3 step 5.1
   FilterStatus status_ = FilterStatus::ok;

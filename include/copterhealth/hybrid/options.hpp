@@ -32,6 +32,13 @@ struct ImmOptions {
   TransitionUpdate transition_update = TransitionUpdate::none;
   ObservationPolicy policy = ObservationPolicy::discard;
   double recognition_threshold = 0.9;  // mu_T of Table 2 step 3.3 [choice]
+  /// Self-awareness, beyond the paper (docs/imm.md, "Self-awareness"): a window of the normalised
+  /// innovations squared of each step's most probable mode and their degrees of freedom,
+  /// forgetting with a memory of `consistency_memory` steps (0: off). When their mean per degree
+  /// of freedom exceeds `unexplained_ratio` (0: never), no mode explains the data: none is
+  /// recognised, and Imm::uncertainty_scale() says how much less sure the estimate is.
+  double consistency_memory = 0.0;
+  double unexplained_ratio = 0.0;
 };
 
 /// Table 2 exactly (with the given observation policy).
