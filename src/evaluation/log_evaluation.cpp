@@ -568,7 +568,10 @@ namespace {
 
 hybrid::Imm<ImuModel> make_imm(const LogCalibration& calibration, const LogEvaluationSettings& settings) {
   const ImuModel model(calibration.model);
-  return hybrid::Imm<ImuModel>(model, settings.imm, model.transition_matrix(), model.initial_probabilities(),
+  hybrid::ImmOptions options = settings.imm;
+  options.consistency_memory = settings.consistency_window / calibration.model.nominal_dt;
+  options.unexplained_ratio = settings.unexplained_ratio;
+  return hybrid::Imm<ImuModel>(model, options, model.transition_matrix(), model.initial_probabilities(),
                                calibration.x0, calibration.P0);
 }
 
@@ -675,7 +678,8 @@ const TestRatios& LogFilter::step(const LogReadings& readings, const std::string
   mixture_.clear();
   for (int j = 0; j < kModeCount; ++j) {
     const double mu = imm_.mode_probabilities()[j];
-    mixture_.add(mu, imm_.mode_mean(j).segment<3>(kPn), imm_.mode_covariance(j).block<3, 3>(kPn, kPn));
+    mixture_.add(mu, imm_.mode_mean(j).segment<3>(kPn),
+                 imm_.uncertainty_scale() * imm_.mode_covariance(j).block<3, 3>(kPn, kPn));
     statuses_.probabilities[j] = mu;  // one mode per status
   }
   // The verdict: the IMM's recognised status, or the status held while its evidence lasts.

@@ -152,6 +152,10 @@ const std::map<std::string, NumericSetting>& numeric_settings() {
        {[](LogEvaluationSettings& s, double v) { s.anomaly_variance_time = v; }, 0.0, false, kInfinity, "s"}},
       {"hold_ratio", {[](LogEvaluationSettings& s, double v) { s.hold_ratio = v; }, 0.0, true, kInfinity}},
       {"hold_window", {[](LogEvaluationSettings& s, double v) { s.hold_window = v; }, 0.0, false, kInfinity, "s"}},
+      {"consistency_window",
+       {[](LogEvaluationSettings& s, double v) { s.consistency_window = v; }, 0.0, false, kInfinity, "s"}},
+      {"unexplained_ratio",
+       {[](LogEvaluationSettings& s, double v) { s.unexplained_ratio = v; }, 0.0, true, kInfinity}},
       {"envelope.max_tilt_deg",
        {[](LogEvaluationSettings& s, double v) {
           s.envelope.max_tilt_deg = v;
@@ -358,6 +362,8 @@ nlohmann::json to_json(const evaluation::LogSummary& summary, const LogEvaluatio
         {"anomaly_variance_time", settings.anomaly_variance_time},
         {"hold_ratio", settings.hold_ratio},
         {"hold_window", settings.hold_window},
+        {"consistency_window", settings.consistency_window},
+        {"unexplained_ratio", settings.unexplained_ratio},
         {"use_envelope", settings.use_envelope},
         {"envelope",
          {{"max_tilt_deg", settings.envelope.max_tilt_deg},

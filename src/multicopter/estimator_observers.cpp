@@ -10,20 +10,25 @@ void check(hybrid::FilterStatus status, std::string_view observer) {
     throw NumericalError(std::string(observer) + ": " + std::string(hybrid::to_string(status)));
 }
 
+/// The scenario's settings common to both IMMs on top of `options`.
+hybrid::ImmOptions with_scenario_settings(hybrid::ImmOptions options, const Scenario& scenario) {
+  options.recognition_threshold = scenario.estimator.recognition_threshold;
+  options.consistency_memory = scenario.estimator.consistency_window / scenario.T;
+  options.unexplained_ratio = scenario.estimator.unexplained_ratio;
+  return options;
+}
+
 }  // namespace
 
 hybrid::ImmOptions classic_imm_options(const Scenario& scenario) {
-  hybrid::ImmOptions options = hybrid::classic_imm_options(scenario.estimator.policy);
-  options.recognition_threshold = scenario.estimator.recognition_threshold;
-  return options;
+  return with_scenario_settings(hybrid::classic_imm_options(scenario.estimator.policy), scenario);
 }
 
 hybrid::ImmOptions modified_imm_options(const Scenario& scenario) {
   hybrid::ImmOptions options = hybrid::modified_imm_options(scenario.estimator.policy);
   options.covariance = scenario.estimator.modified_covariance;
   options.transition_update = scenario.estimator.modified_transition_update;
-  options.recognition_threshold = scenario.estimator.recognition_threshold;
-  return options;
+  return with_scenario_settings(options, scenario);
 }
 
 // The EKF trusts every row (the healthy mode has no suspect row), so the policy is irrelevant.
@@ -74,14 +79,15 @@ void ImmObserver<Model>::snapshot(EstimateSnapshot& out) const {
   StatusEstimate& statuses = out.statuses.emplace();
   for (int j = 0; j < Model::kModeCount; ++j) {
     const double weight = filter_.mode_probabilities()[j];
-    out.position_mixture.add(weight, position(filter_.mode_mean(j)), position_covariance(filter_.mode_covariance(j)));
+    out.position_mixture.add(weight, position(filter_.mode_mean(j)),
+                             filter_.uncertainty_scale() * position_covariance(filter_.mode_covariance(j)));
     statuses.probabilities[static_cast<int>(Model::status_of_mode(j)) - 1] += weight;
   }
   // Table 2 step 3.3 on the statuses: with the paper's four modes this is the IMM's own
   // recognition; with the stuck branch a status's two modes count together.
   int best = 0;
   const double largest = statuses.probabilities.maxCoeff(&best);
-  statuses.recognised = largest >= options_.recognition_threshold ? best + 1 : 0;
+  statuses.recognised = largest >= options_.recognition_threshold && !filter_.unexplained() ? best + 1 : 0;
 }
 
 template class ImmObserver<ShsModel>;

@@ -224,6 +224,11 @@ struct LogEvaluationSettings {
   /// average 1: a windowed chi-square test), or a report on its report row. 0: no hold.
   double hold_ratio = 3.0;
   double hold_window = 1.0;  // [s]
+  /// Self-awareness of the IMM (docs/imm.md, "Self-awareness"): the consistency window [s] (in
+  /// steps of the log's median IMU interval) and the mean normalised innovation squared per
+  /// degree of freedom above which no mode explains the data (0: never).
+  double consistency_window = 1.0;
+  double unexplained_ratio = 2.0;
   /// [choice] eps = 2 m around the setpoint (the reference, docs/real-flights.md).
   health::HealthSet health_set{health::Region::ball, 2.0, health::CentreSource::setpoint};
   double window = 5.0;                     // [s] interval health window

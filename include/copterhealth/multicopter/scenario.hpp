@@ -86,6 +86,11 @@ struct EstimatorSettings {
   /// mode's likelihood gives.
   double drift_onset_rate = 0.01;
   double drift_end_rate = 8.0;
+  /// Self-awareness of the IMMs (beyond the paper, docs/imm.md, "Self-awareness"): the memory of
+  /// the consistency window [s], and the mean normalised innovation squared per degree of freedom
+  /// of each step's most probable mode above which no mode explains the data (0: never).
+  double consistency_window = 1.0;
+  double unexplained_ratio = 2.0;
   /// Units of the measurement rows inside the estimators (a unit-dependence check) [choice].
   MeasurementUnits measurement_units = MeasurementUnits::si;
 
