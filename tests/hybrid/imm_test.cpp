@@ -291,7 +291,8 @@ TEST(Imm, SelfAwarenessFlagsOnlyDataNoModeExplains) {
   }
   // Opposite offsets of the two position sensors: unexplained from their onset to within a few
   // windows of their end; no mode is recognised then, and the health degree is to be read with a
-  // covariance scaled by the excess (residuals of metres against a state variance of about 1e-3). The statistic never moves the estimate: without the threshold it is the same.
+  // covariance scaled by the excess (residuals of metres against a state variance of about
+  // 1e-3). The statistic never moves the estimate: without the threshold it is the same.
   const std::vector<Vector<3>> measurements = opposite_offsets_flight(model, 7);
   ImmOptions measured_only = aware;
   measured_only.unexplained_ratio = 0.0;

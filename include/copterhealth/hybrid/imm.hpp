@@ -342,10 +342,10 @@ class Imm {
         }
         if (observation.angular[i]) r = wrap_angle(r, observation.full_turn);
       }
+      const double anomaly = observation.suspect[i] ? observation.anomaly_variance[i] : 0.0;
       row_square_[jj][i] = r * r;
       row_state_variance_[jj][i] = state;
-      row_variance_[jj][i] =
-          skipped ? 0.0 : state + observation.R(i, i) + (observation.suspect[i] ? observation.anomaly_variance[i] : 0.0);
+      row_variance_[jj][i] = skipped ? 0.0 : state + observation.R(i, i) + anomaly;
     }
   }
 
@@ -365,10 +365,11 @@ class Imm {
     row_variance_sum_ = keep * row_variance_sum_ + row_variance_[b];
     row_state_variance_sum_ = keep * row_state_variance_sum_ + row_state_variance_[b];
     uncertainty_scale_ = 1.0;
-    for (Eigen::Index i = 0; i < row_square_sum_.size(); ++i)
-      if (row_state_variance_sum_[i] > 0.0)
-        uncertainty_scale_ = std::max(uncertainty_scale_, 1.0 + std::max(0.0, row_square_sum_[i] - row_variance_sum_[i]) /
-                                                                   row_state_variance_sum_[i]);
+    for (Eigen::Index i = 0; i < row_square_sum_.size(); ++i) {
+      if (!(row_state_variance_sum_[i] > 0.0)) continue;
+      const double excess = std::max(0.0, row_square_sum_[i] - row_variance_sum_[i]);
+      uncertainty_scale_ = std::max(uncertainty_scale_, 1.0 + excess / row_state_variance_sum_[i]);
+    }
     consistency_ = innovation_rows_sum_ > 0.0 ? innovation_square_sum_ / innovation_rows_sum_
                                               : std::numeric_limits<double>::quiet_NaN();
     ++consistency_steps_;
