@@ -622,11 +622,11 @@ TEST(MixtureProbability, TheGaussHermiteRulesKeepTheToleranceOnRandomHardCompone
 }
 
 /// Correlated components near the box's faces (the mean within +-0.15 eps of a face, up to two of
-/// them, spreads 1e-3 to 0.5 eps in ratios to 1e-2, every `strong`-th to 1e-4): the flights' box
+/// them, spreads 1e-3 to 0.5 eps in ratios to 1e-2, every fourth to 1e-4): the flights' box
 /// against its full computation, which the references above check. Returns how many the
 /// Gauss-Legendre rules answered.
-int check_box_rules(int trials, int strong, std::uint64_t seed) {
-  Random random(seed);
+int check_box_rules(int trials) {
+  Random random(2028);
   int legendre = 0, nested = 0;
   double worst = 0.0;
   for (int trial = 0; trial < trials; ++trial) {
@@ -634,7 +634,7 @@ int check_box_rules(int trials, int strong, std::uint64_t seed) {
     const double largest = std::pow(10.0, -3.0 + 2.7 * random.uniform());
     Vector3 variances;
     for (int i = 0; i < 3; ++i) {
-      const double ratio = std::pow(10.0, (trial % strong == strong - 1 ? -4.0 : -2.0) * random.uniform());
+      const double ratio = std::pow(10.0, (trial % 4 == 3 ? -4.0 : -2.0) * random.uniform());
       variances[i] = largest * ratio * largest * ratio;
     }
     const Matrix3 cov = axes * variances.asDiagonal() * axes.transpose();
@@ -655,7 +655,7 @@ int check_box_rules(int trials, int strong, std::uint64_t seed) {
 }
 
 TEST(MixtureProbability, TheBoxRulesKeepTheToleranceOnRandomCorrelatedComponents) {
-  EXPECT_GE(check_box_rules(400, 4, 2028), 100);  // the rules answer most of these
+  EXPECT_GE(check_box_rules(400), 100);  // the rules answer most of these
   // Two that the rules once got wrong, both from the disabled test below, against the full computation:
   // a thin oblique direction whose band met a face of the middle coordinate (off by 1.2e-8 with the
   // coordinates in their own order), and a tail where 8 and 12 points agreed by chance (off by 1.4e-9).
@@ -689,7 +689,7 @@ TEST(MixtureProbability, TheBoxRulesKeepTheToleranceOnRandomCorrelatedComponents
 // 20 000 such components, a quarter of them strongly anisotropic (about 20 s):
 // --gtest_filter='MixtureProbability.DISABLED_TheBoxRulesKeepTheToleranceOnManyRandomCorrelatedComponents'
 TEST(MixtureProbability, DISABLED_TheBoxRulesKeepTheToleranceOnManyRandomCorrelatedComponents) {
-  check_box_rules(20000, 4, 2028);
+  check_box_rules(20000);
 }
 
 TEST(MixtureProbability, TheRulesFollowCutsAndCrossingBoundariesWithoutTheQuadrature) {
