@@ -44,5 +44,22 @@ TEST(DriftBranch, SeesTheSlowGpsDriftAndLetsGoAfterIt) {
   EXPECT_LT(flight.rmse, 0.1);
 }
 
+TEST(DriftBranch, StaysOffHealthyDataAfterARecognisedAnomaly) {
+  // marginal, seed 1: after the GPS noise (6-20 s) the modified IMM's relabelling had tied the
+  // drifting modes to the GPS mode; the drifting barometer then held 20-30 s of healthy flight
+  // (identification 0 there).
+  const auto scenario = io::load_scenario("marginal", {{"estimator.drift_branch", "true"}});
+  const auto flight = fly_and_evaluate(scenario, 1, "modified_imm");
+  const auto& intervals = status_intervals(scenario);
+  bool seen = false;
+  for (std::size_t i = 0; i < intervals.size(); ++i) {
+    if (intervals[i].start != 20.0) continue;
+    ASSERT_EQ(intervals[i].label, "none");
+    EXPECT_GT(*flight.metrics->identification_accuracy_per_interval[i], 0.9);  // 0.948 with the links kept
+    seen = true;
+  }
+  EXPECT_TRUE(seen);
+}
+
 }  // namespace
 }  // namespace copterhealth::evaluation

@@ -452,6 +452,76 @@ TEST(Imm, RelabelTransitionUpdateByHand) {
   EXPECT_EQ(classic.transition(), Pi0);
 }
 
+/// RelabelTransitionUpdateByHand's three modes (offsets 0, 10, -10) and a fourth, offset 0, whose
+/// row drifts.
+struct OffsetModesWithADriftingOne : BasicLinearJumpMarkovModel<2, 1, 4> {
+  using Base = BasicLinearJumpMarkovModel<2, 1, 4>;
+  static Base::Mode offset_mode(double offset) {
+    return {Matrix<2, 2>::Identity(), Matrix<1, 2>(1.0, offset), Matrix<2, 2>::Zero(), Matrix<1, 1>::Ones()};
+  }
+  OffsetModesWithADriftingOne()
+      : Base(std::array{offset_mode(0.0), offset_mode(10.0), offset_mode(-10.0), offset_mode(0.0)}) {
+    drifting = Base::observation(3);
+    drifting.has_drift_rows = true;
+    drifting.drift << true;
+    drifting.drift_rate_variance << 1e-4;
+    drifting.drift_step = 1.0;
+  }
+  const Observation<2, 1>& observation(int j) const { return j == 3 ? drifting : Base::observation(j); }
+  Observation<2, 1> drifting;
+};
+static_assert(HybridModel<OffsetModesWithADriftingOne>);
+
+TEST(Imm, RelabelKeepsADriftingModeTiedToItsModes) {
+  // RelabelTransitionUpdateByHand's three modes and a fourth with a drifting row, entered from
+  // mode 0 (onset 0.01) and left for it (0.2). The exchanges move the other modes' rows and
+  // columns; the drifting mode's links stay with mode 0, whose diagonal takes up its onset.
+  using Model = OffsetModesWithADriftingOne;
+  Matrix<4, 4> Pi0;
+  Pi0 << 0.79, 0.1, 0.1, 0.01,  //
+      0.3, 0.6, 0.1, 0.0,       //
+      0.3, 0.1, 0.6, 0.0,       //
+      0.2, 0.0, 0.0, 0.8;
+  Imm<Model> imm(Model(), modified_imm_options(), Pi0, Vector<4>(1.0, 0.0, 0.0, 0.0), Vector<2>(0.0, 1.0),
+                 Covariance<2>::Zero());
+  auto expect_transition = [&](const Matrix<4, 4>& expected) {
+    EXPECT_LT((imm.transition() - expected).cwiseAbs().maxCoeff(), 1e-15) << imm.transition();
+  };
+
+  // y = -10: mode 2 recognised, Theta exchanges 0 and 2 (Pi1 of the three-mode case), but the
+  // drifting mode still leaves for mode 0 (0.2) and is entered from it (0.01): 0.6 - 0.01 = 0.59.
+  Matrix<4, 4> Pi1;
+  Pi1 << 0.59, 0.1, 0.3, 0.01,  //
+      0.1, 0.6, 0.3, 0.0,       //
+      0.1, 0.1, 0.8, 0.0,       //
+      0.2, 0.0, 0.0, 0.8;
+  imm.step({}, Vector<1>::Constant(-10.0));
+  ASSERT_EQ(imm.recognised_mode(), 2);
+  expect_transition(Pi1);
+
+  // y = 10: mode 1 recognised, 2 and 1 exchanged; no drifting link among them.
+  Matrix<4, 4> Pi2;
+  Pi2 << 0.59, 0.3, 0.1, 0.01,  //
+      0.1, 0.8, 0.1, 0.0,       //
+      0.1, 0.3, 0.6, 0.0,       //
+      0.2, 0.0, 0.0, 0.8;
+  imm.step({}, Vector<1>::Constant(10.0));
+  ASSERT_EQ(imm.recognised_mode(), 1);
+  expect_transition(Pi2);
+
+  // y = 0: mode 0 recognised again, and Pi is Pi(0) again.
+  imm.step({}, Vector<1>::Constant(0.0));
+  ASSERT_EQ(imm.recognised_mode(), 0);
+  expect_transition(Pi0);
+
+  // A persistence too small to take up the onset is refused.
+  Matrix<4, 4> thin = Pi0;
+  thin.row(1) << 0.995, 0.005, 0.0, 0.0;
+  EXPECT_THROW(Imm<Model>(Model(), modified_imm_options(), thin, Vector<4>(1.0, 0.0, 0.0, 0.0), Vector<2>(0.0, 1.0),
+                          Covariance<2>::Zero()),
+               std::invalid_argument);
+}
+
 TEST(Imm, FixedAndDynamicSizesAgree) {
   // The same 12-state model through std::array/fixed-size and std::vector/Dynamic storage.
   // Eigen orders the floating-point operations of fixed and dynamic products differently, so

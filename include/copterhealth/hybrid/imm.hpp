@@ -94,6 +94,7 @@ class Imm {
         fused_P_(P0),
         bias_(per_mode_filled<kModeCount>(mode_count_, RowBias<Model::kMeasurementDim>(model_.measurement_dim()))),
         last_reading_(Measurement::Constant(model_.measurement_dim(), std::numeric_limits<double>::quiet_NaN())) {
+    for (int j = 0; j < mode_count_; ++j) has_drift_modes_ = has_drift_modes_ || model_.observation(j).has_drift_rows;
     check_arguments(initial_mode_probabilities, x0, P0);
     mu_ = initial_mode_probabilities / initial_mode_probabilities.sum();
     log_mu_ = mu_.array().log().matrix();
@@ -221,6 +222,20 @@ class Imm {
       refuse("mu(0) must be finite, non-negative, with a positive sum");
     if (!(options_.recognition_threshold >= 0.0 && options_.recognition_threshold <= 1.0))
       refuse("the recognition threshold mu_T must lie in [0, 1]");
+    if (options_.transition_update == TransitionUpdate::relabel && has_drift_modes_) {
+      // keep_drift_links gives row i the diagonal pi_jj + onset_j - onset_i for any two other modes.
+      double largest_onset = 0.0, smallest_kept = std::numeric_limits<double>::infinity();
+      for (int a = 0; a < r; ++a) {
+        if (model_.observation(a).has_drift_rows) continue;
+        double onset = 0.0;
+        for (int d = 0; d < r; ++d)
+          if (model_.observation(d).has_drift_rows) onset += transition_(a, d);
+        largest_onset = std::max(largest_onset, onset);
+        smallest_kept = std::min(smallest_kept, transition_(a, a) + onset);
+      }
+      if (smallest_kept < largest_onset)
+        refuse("with relabel, each mode's persistence plus its drift onsets must reach every mode's drift onsets");
+    }
   }
 
   /// Table 2 step 1 (Table 3 step 1 for the covariance settings).
@@ -391,10 +406,26 @@ class Imm {
     if (i != j) {
       transition_.row(i).swap(transition_.row(j));
       transition_.col(i).swap(transition_.col(j));
-      log_transition_.row(i).swap(log_transition_.row(j));
-      log_transition_.col(i).swap(log_transition_.col(j));
+      keep_drift_links(i, j);
+      log_transition_ = transition_.array().log().matrix();
     }
     last_recognised_mode_ = j;
+  }
+
+  /// Undoes the exchange of rows and columns i, j for the drifting modes' entries: a drifting
+  /// mode stays entered from and left for the modes the model says (docs/drift.md), whatever
+  /// mode is recognised. Exchanged with a recognised anomaly, the drifting modes would be left
+  /// for that anomaly's mode and stay tied to it after it ends. The diagonals of rows i and j
+  /// then take up the difference of their onsets, so every row still sums to 1 (the constructor
+  /// checks that they can).
+  void keep_drift_links(int i, int j) {
+    if (!has_drift_modes_) return;
+    for (int d = 0; d < mode_count_; ++d) {
+      if (!model_.observation(d).has_drift_rows) continue;
+      std::swap(transition_(d, i), transition_(d, j));
+      std::swap(transition_(i, d), transition_(j, d));
+    }
+    for (const int row : {i, j}) transition_(row, row) += 1.0 - transition_.row(row).sum();
   }
 
   Model model_;
@@ -435,6 +466,7 @@ class Imm {
   bool unexplained_ = false;
   int recognised_mode_ = -1;
   int last_recognised_mode_ = 0;  // q(k-1) of Table 3 step 5.1
+  bool has_drift_modes_ = false;  // some mode's observation has drifting rows
   FilterStatus status_ = FilterStatus::ok;
   bool predicted_ = false;  // predict() has run since the last update()
 };
