@@ -307,6 +307,8 @@ void read_estimator(MapReader map, multicopter::EstimatorSettings& settings) {
       map.fail(node, map.field("drift_branch"), "expected true or false");
   settings.drift_onset_rate = checked(map, "drift_onset_rate", settings.drift_onset_rate, positive, "> 0");
   settings.drift_end_rate = checked(map, "drift_end_rate", settings.drift_end_rate, positive, "> 0");
+  settings.drift_evidence_rate = checked(map, "drift_evidence_rate", settings.drift_evidence_rate,
+                                         non_negative, ">= 0 [nats/s]");
   settings.consistency_window = checked(map, "consistency_window", settings.consistency_window, positive, "> 0 [s]");
   settings.unexplained_ratio = checked(map, "unexplained_ratio", settings.unexplained_ratio,
                                        [](double v) { return v == 0.0 || v > 1.0; }, "0 (off) or > 1");

@@ -68,6 +68,7 @@ BasicShsModel<StuckBranch, DriftBranch>::BasicShsModel(const Scenario& scenario)
       // The rate walks so that in kDriftRiseTime its standard deviation reaches drift_rate.
       const double rate = scenario.estimator.drift_rate[sensor_index(*info.sensor)];
       drifting.drift_step = scenario.T;
+      drifting.likelihood_penalty = scenario.estimator.drift_evidence_rate * scenario.T;
       for (StateIndex row : info.rows) {
         drifting.drift[row] = true;
         drifting.drift_rate_variance[row] = rate * rate * (scenario.T / kDriftRiseTime) * squared_scale[row];

@@ -12,6 +12,7 @@ namespace {
 struct RampFlight {
   double gps_drift = -1.0;  // identification accuracy in the GPS drift interval (50-60 s)
   double after = -1.0;      // ... in the healthy interval after it (60-70 s)
+  double baro_drift = -1.0;  // ... in the barometer drift interval (70-90 s)
   double rmse = -1.0;       // position RMSE of the whole flight [m]
 };
 
@@ -25,6 +26,7 @@ RampFlight fly_ramp(bool drift_branch) {
       out.gps_drift = *flight.metrics->identification_accuracy_per_interval[i];
       out.after = *flight.metrics->identification_accuracy_per_interval[i + 1];
     }
+    if (intervals[i].label == "baro_drift") out.baro_drift = *flight.metrics->identification_accuracy_per_interval[i];
   }
   out.rmse = flight.metrics->position_rmse;
   return out;
@@ -42,6 +44,9 @@ TEST(DriftBranch, SeesTheSlowGpsDriftAndLetsGoAfterIt) {
   EXPECT_GT(flight.gps_drift, 0.85);
   EXPECT_GT(flight.after, 0.95);
   EXPECT_LT(flight.rmse, 0.1);
+  // The evidence rate lets the barometer's 0.05 m/s build up evidence: 0.84 (0.76 with the end
+  // rate as the threshold, docs/drift.md).
+  EXPECT_GT(flight.baro_drift, 0.8);
 }
 
 TEST(DriftBranch, StaysOffHealthyDataAfterARecognisedAnomaly) {
@@ -55,7 +60,7 @@ TEST(DriftBranch, StaysOffHealthyDataAfterARecognisedAnomaly) {
   for (std::size_t i = 0; i < intervals.size(); ++i) {
     if (intervals[i].start != 20.0) continue;
     ASSERT_EQ(intervals[i].label, "none");
-    EXPECT_GT(*flight.metrics->identification_accuracy_per_interval[i], 0.9);  // 0.948 with the links kept
+    EXPECT_GT(*flight.metrics->identification_accuracy_per_interval[i], 0.9);  // 0.942 with the links kept
     seen = true;
   }
   EXPECT_TRUE(seen);

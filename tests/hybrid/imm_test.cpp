@@ -522,6 +522,30 @@ TEST(Imm, RelabelKeepsADriftingModeTiedToItsModes) {
                std::invalid_argument);
 }
 
+TEST(Imm, ALikelihoodPenaltyLowersItsModesLogOddsByItself) {
+  // One step from the same mu(0) and Pi: the drifting mode's log-odds against mode 0 fall by the
+  // penalty, its log-likelihood too; the other modes' are untouched.
+  using Model = OffsetModesWithADriftingOne;
+  Matrix<4, 4> Pi;
+  Pi << 0.79, 0.1, 0.1, 0.01,  //
+      0.3, 0.6, 0.1, 0.0,      //
+      0.3, 0.1, 0.6, 0.0,      //
+      0.2, 0.0, 0.0, 0.8;
+  const Vector<4> mu0(0.7, 0.1, 0.1, 0.1);
+  Model penalised;
+  penalised.drifting.likelihood_penalty = 0.37;
+  Imm<Model> plain(Model(), classic_imm_options(), Pi, mu0, Vector<2>(0.0, 1.0), Covariance<2>::Identity());
+  Imm<Model> paying(penalised, classic_imm_options(), Pi, mu0, Vector<2>(0.0, 1.0), Covariance<2>::Identity());
+  plain.step({}, Vector<1>::Constant(0.3));
+  paying.step({}, Vector<1>::Constant(0.3));
+  auto log_odds = [](const Imm<Model>& imm, int j) {
+    return std::log(imm.mode_probabilities()[j] / imm.mode_probabilities()[0]);
+  };
+  EXPECT_NEAR(log_odds(paying, 3) - log_odds(plain, 3), -0.37, 1e-12);
+  EXPECT_NEAR(paying.mode_log_likelihood(3) - plain.mode_log_likelihood(3), -0.37, 1e-12);
+  for (const int j : {1, 2}) EXPECT_NEAR(log_odds(paying, j), log_odds(plain, j), 1e-12);
+}
+
 TEST(Imm, FixedAndDynamicSizesAgree) {
   // The same 12-state model through std::array/fixed-size and std::vector/Dynamic storage.
   // Eigen orders the floating-point operations of fixed and dynamic products differently, so

@@ -50,6 +50,9 @@ TEST(StatusTable, DriftingModesFollowTheStuckOnesAndKeepTheirOwnRates) {
   for (int mode = 0; mode < Model::kModeCount; ++mode) {
     const auto& observation = model.observation(mode);
     EXPECT_EQ(observation.has_drift_rows, Model::is_drift_mode(mode)) << "mode " << mode;
+    // Only a drifting mode pays for its bias: drift_evidence_rate nats a second.
+    EXPECT_EQ(observation.likelihood_penalty,
+              Model::is_drift_mode(mode) ? scenario.estimator.drift_evidence_rate * scenario.T : 0.0);
     if (!Model::is_drift_mode(mode)) continue;
     EXPECT_EQ(observation.suspect.count(), 0);
     const StatusInfo& info = status_info(Model::status_of_mode(mode));

@@ -146,7 +146,8 @@ class Imm {
     for (int j = 0; j < mode_count_; ++j) {
       const std::size_t jj = index(j);
       const UpdateReport report = ekf_update(model_, j, options_.policy, y, x_[jj], P_[jj], &last_reading_, &bias_[jj]);
-      log_likelihood_[j] = report.log_likelihood;  // -inf on failure: the mode is not believed
+      // -inf on failure: the mode is not believed.
+      log_likelihood_[j] = report.log_likelihood - model_.observation(j).likelihood_penalty;
       if (report.status != FilterStatus::ok && status_ == FilterStatus::ok) status_ = report.status;
       const bool scored = report.status == FilterStatus::ok;
       innovation_square_[j] = scored ? report.innovation_square : 0.0;
@@ -177,7 +178,8 @@ class Imm {
   /// x_j(k|k), P_j(k|k): mode j's posterior (Table 2 steps 2.6-2.7).
   const State& mode_mean(int mode) const { return x_[index(mode)]; }
   const StateCovariance& mode_covariance(int mode) const { return P_[index(mode)]; }
-  /// log L_j(k), Table 2 step 3.1 (-inf if mode j's update failed).
+  /// log L_j(k), Table 2 step 3.1, less the observation's likelihood_penalty (-inf if mode j's
+  /// update failed).
   double mode_log_likelihood(int mode) const { return log_likelihood_[mode]; }
   /// Mode j's estimate of the biases of its drifting rows (zero for a mode without such rows).
   const RowBias<Model::kMeasurementDim>& mode_bias(int mode) const { return bias_[index(mode)]; }

@@ -73,6 +73,11 @@ struct Observation {
   RowMask<M> drift = RowMask<M>::Constant(M == Eigen::Dynamic ? 0 : M, false);
   Vector<M> drift_rate_variance = Vector<M>::Zero(M == Eigen::Dynamic ? 0 : M);
   double drift_step = 0.0;
+  /// Nats taken off the mode's log-likelihood at every step (>= 0; 0: none): an Occam factor for
+  /// a mode that fits more than the others, such as a drifting mode whose bias can be zero and so
+  /// explains anything another mode explains (docs/drift.md). The mode probabilities are then
+  /// those of a penalised likelihood, no longer the chain's posterior alone.
+  double likelihood_penalty = 0.0;
   /// A full turn in the unit of the angular rows (2 pi: radians; 360: degrees).
   double full_turn = 2.0 * std::numbers::pi;
   /// Optional structure the filter may exploit (both false by default: the general update).

@@ -81,11 +81,13 @@ struct EstimatorSettings {
   std::array<double, kSensorCount> drift_rate;
   /// How often a drift starts and ends [1/s] (docs/drift.md): a drifting mode is entered from the
   /// healthy one only, at drift_onset_rate, and left for it at drift_end_rate; the paper's
-  /// statuses' rates (`transition`) do not apply to it. The end rate is in effect the evidence
-  /// a drifting mode must show to be kept: drift_end_rate nats a second more than the healthy
-  /// mode's likelihood gives.
+  /// statuses' rates (`transition`) do not apply to it.
   double drift_onset_rate = 0.01;
-  double drift_end_rate = 8.0;
+  double drift_end_rate = 0.1;
+  /// The evidence a drift must show [nats/s]: a drifting mode's log-likelihood is lowered by
+  /// drift_evidence_rate T each step (hybrid::Observation::likelihood_penalty), so it is
+  /// recognised only where it explains the data this much better than the healthy mode.
+  double drift_evidence_rate = 4.0;
   /// Self-awareness of the IMMs (beyond the paper, docs/imm.md, "Self-awareness"): the memory of
   /// the consistency window [s], and the mean normalised innovation squared per degree of freedom
   /// of each step's most probable mode above which no mode explains the data (0: never).
