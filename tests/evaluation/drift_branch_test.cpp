@@ -3,6 +3,8 @@
 // estimate on the truth, and lets go when the GPS is right again.
 #include <gtest/gtest.h>
 
+#include <cstdint>
+
 #include "copterhealth/evaluation/case_study.hpp"
 #include "copterhealth/io/scenario_file.hpp"
 
@@ -49,21 +51,27 @@ TEST(DriftBranch, SeesTheSlowGpsDriftAndLetsGoAfterIt) {
   EXPECT_GT(flight.baro_drift, 0.8);
 }
 
-TEST(DriftBranch, StaysOffHealthyDataAfterARecognisedAnomaly) {
-  // marginal, seed 1: after the GPS noise (6-20 s) the modified IMM's relabelling had tied the
-  // drifting modes to the GPS mode; the drifting barometer then held 20-30 s of healthy flight
-  // (identification 0 there).
+/// The identification accuracy of the modified IMM with the drift branch on `marginal` in the
+/// healthy interval after the GPS noise (20-30 s).
+double marginal_after_gps_noise(std::uint64_t seed) {
   const auto scenario = io::load_scenario("marginal", {{"estimator.drift_branch", "true"}});
-  const auto flight = fly_and_evaluate(scenario, 1, "modified_imm");
+  const auto flight = fly_and_evaluate(scenario, seed, "modified_imm");
   const auto& intervals = status_intervals(scenario);
-  bool seen = false;
-  for (std::size_t i = 0; i < intervals.size(); ++i) {
-    if (intervals[i].start != 20.0) continue;
-    ASSERT_EQ(intervals[i].label, "none");
-    EXPECT_GT(*flight.metrics->identification_accuracy_per_interval[i], 0.9);  // 0.942 with the links kept
-    seen = true;
-  }
-  EXPECT_TRUE(seen);
+  for (std::size_t i = 0; i < intervals.size(); ++i)
+    if (intervals[i].start == 20.0 && intervals[i].label == "none")
+      return *flight.metrics->identification_accuracy_per_interval[i];
+  ADD_FAILURE() << "no healthy interval from 20 s";
+  return -1.0;
+}
+
+TEST(DriftBranch, StaysOffHealthyDataAfterARecognisedAnomaly) {
+  // Seed 1: the relabelling had tied the drifting modes to the GPS mode recognised in the GPS
+  // noise (6-20 s), and the drifting barometer then held 20-30 s (identification 0 there).
+  EXPECT_GT(marginal_after_gps_noise(1), 0.9);  // 0.942 with the links kept
+  // A campaign's seed: a compass anomaly recognised for a moment at 24.5 s gave the healthy mode
+  // its row (persistence 0.88), which the drifting barometer (0.999) outlasted until 30 s
+  // (identification 0.41 there).
+  EXPECT_GT(marginal_after_gps_noise(9648886400068060533ULL), 0.9);  // 0.934 with the ratio kept
 }
 
 }  // namespace

@@ -475,7 +475,8 @@ static_assert(HybridModel<OffsetModesWithADriftingOne>);
 TEST(Imm, RelabelKeepsADriftingModeTiedToItsModes) {
   // RelabelTransitionUpdateByHand's three modes and a fourth with a drifting row, entered from
   // mode 0 (onset 0.01) and left for it (0.2). The exchanges move the other modes' rows and
-  // columns; the drifting mode's links stay with mode 0, whose diagonal takes up its onset.
+  // columns; the drifting mode's links stay with mode 0, whose diagonal takes up its onset, and
+  // its persistence follows mode 0's.
   using Model = OffsetModesWithADriftingOne;
   Matrix<4, 4> Pi0;
   Pi0 << 0.79, 0.1, 0.1, 0.01,  //
@@ -489,12 +490,14 @@ TEST(Imm, RelabelKeepsADriftingModeTiedToItsModes) {
   };
 
   // y = -10: mode 2 recognised, Theta exchanges 0 and 2 (Pi1 of the three-mode case), but the
-  // drifting mode still leaves for mode 0 (0.2) and is entered from it (0.01): 0.6 - 0.01 = 0.59.
+  // drifting mode still leaves for mode 0 and is entered from it (0.01): 0.6 - 0.01 = 0.59. Its
+  // persistence keeps its ratio to mode 0's: 0.8 x 0.59 / 0.79.
+  const double stay = 0.8 * 0.59 / 0.79;
   Matrix<4, 4> Pi1;
   Pi1 << 0.59, 0.1, 0.3, 0.01,  //
       0.1, 0.6, 0.3, 0.0,       //
       0.1, 0.1, 0.8, 0.0,       //
-      0.2, 0.0, 0.0, 0.8;
+      1.0 - stay, 0.0, 0.0, stay;
   imm.step({}, Vector<1>::Constant(-10.0));
   ASSERT_EQ(imm.recognised_mode(), 2);
   expect_transition(Pi1);
@@ -504,7 +507,7 @@ TEST(Imm, RelabelKeepsADriftingModeTiedToItsModes) {
   Pi2 << 0.59, 0.3, 0.1, 0.01,  //
       0.1, 0.8, 0.1, 0.0,       //
       0.1, 0.3, 0.6, 0.0,       //
-      0.2, 0.0, 0.0, 0.8;
+      1.0 - stay, 0.0, 0.0, stay;
   imm.step({}, Vector<1>::Constant(10.0));
   ASSERT_EQ(imm.recognised_mode(), 1);
   expect_transition(Pi2);

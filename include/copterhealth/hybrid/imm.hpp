@@ -85,6 +85,7 @@ class Imm {
         options_(options),
         mode_count_(model_.mode_count()),
         transition_(transition),
+        initial_transition_(transition),
         log_transition_(transition.array().log().matrix()),
         x_(per_mode_filled<kModeCount>(mode_count_, x0)),
         P_(per_mode_filled<kModeCount>(mode_count_, P0)),
@@ -419,7 +420,10 @@ class Imm {
   /// mode is recognised. Exchanged with a recognised anomaly, the drifting modes would be left
   /// for that anomaly's mode and stay tied to it after it ends. The diagonals of rows i and j
   /// then take up the difference of their onsets, so every row still sums to 1 (the constructor
-  /// checks that they can).
+  /// checks that they can). Last, each drifting mode's persistence keeps its ratio in Pi(0) to
+  /// that of the mode it is entered from: a healthy mode exchanged into an anomaly's row (0.88
+  /// against 0.97) would otherwise be outlasted on its own data by a drifting mode that fits them
+  /// as well.
   void keep_drift_links(int i, int j) {
     if (!has_drift_modes_) return;
     for (int d = 0; d < mode_count_; ++d) {
@@ -428,12 +432,26 @@ class Imm {
       std::swap(transition_(i, d), transition_(j, d));
     }
     for (const int row : {i, j}) transition_(row, row) += 1.0 - transition_.row(row).sum();
+    for (int d = 0; d < mode_count_; ++d) {
+      if (!model_.observation(d).has_drift_rows) continue;
+      int parent = -1;  // the mode with the largest onset into d
+      for (int a = 0; a < mode_count_; ++a)
+        if (!model_.observation(a).has_drift_rows && initial_transition_(a, d) > 0.0 &&
+            (parent < 0 || initial_transition_(a, d) > initial_transition_(parent, d)))
+          parent = a;
+      if (parent < 0 || !(initial_transition_(parent, parent) > 0.0) || initial_transition_(d, d) >= 1.0) continue;
+      const double ratio = transition_(parent, parent) / initial_transition_(parent, parent);
+      const double stay = std::min(1.0, initial_transition_(d, d) * ratio);
+      const double leave = (1.0 - stay) / (1.0 - initial_transition_(d, d));
+      for (int b = 0; b < mode_count_; ++b) transition_(d, b) = b == d ? stay : initial_transition_(d, b) * leave;
+    }
   }
 
   Model model_;
   ImmOptions options_;
   int mode_count_;
   TransitionMatrix transition_;      // Pi(k)
+  TransitionMatrix initial_transition_;  // Pi(0)
   TransitionMatrix log_transition_;  // log pi_ij(k), -inf where pi_ij = 0
   TransitionMatrix mixing_;          // mu_ij(k-1): column j is mode j's mixing distribution
   ModeVector mu_;
