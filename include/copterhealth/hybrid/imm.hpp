@@ -450,10 +450,10 @@ class Imm {
   Model model_;
   ImmOptions options_;
   int mode_count_;
-  TransitionMatrix transition_;      // Pi(k)
+  TransitionMatrix transition_;          // Pi(k)
   TransitionMatrix initial_transition_;  // Pi(0)
-  TransitionMatrix log_transition_;  // log pi_ij(k), -inf where pi_ij = 0
-  TransitionMatrix mixing_;          // mu_ij(k-1): column j is mode j's mixing distribution
+  TransitionMatrix log_transition_;      // log pi_ij(k), -inf where pi_ij = 0
+  TransitionMatrix mixing_;              // mu_ij(k-1): column j is mode j's mixing distribution
   ModeVector mu_;
   ModeVector log_mu_;
   ModeVector log_predicted_;
