@@ -472,17 +472,23 @@ struct OffsetModesWithADriftingOne : BasicLinearJumpMarkovModel<2, 1, 4> {
 };
 static_assert(HybridModel<OffsetModesWithADriftingOne>);
 
+/// Pi(0) for OffsetModesWithADriftingOne: the drifting mode is entered from mode 0 (0.01) and
+/// left for it (0.2).
+Matrix<4, 4> drifting_one_transition() {
+  return (Matrix<4, 4>() << 0.79, 0.1, 0.1, 0.01,  //
+          0.3, 0.6, 0.1, 0.0,                       //
+          0.3, 0.1, 0.6, 0.0,                       //
+          0.2, 0.0, 0.0, 0.8)
+      .finished();
+}
+
 TEST(Imm, RelabelKeepsADriftingModeTiedToItsModes) {
   // RelabelTransitionUpdateByHand's three modes and a fourth with a drifting row, entered from
   // mode 0 (onset 0.01) and left for it (0.2). The exchanges move the other modes' rows and
   // columns; the drifting mode's links stay with mode 0, whose diagonal takes up its onset, and
   // its persistence follows mode 0's.
   using Model = OffsetModesWithADriftingOne;
-  Matrix<4, 4> Pi0;
-  Pi0 << 0.79, 0.1, 0.1, 0.01,  //
-      0.3, 0.6, 0.1, 0.0,       //
-      0.3, 0.1, 0.6, 0.0,       //
-      0.2, 0.0, 0.0, 0.8;
+  const Matrix<4, 4> Pi0 = drifting_one_transition();
   Imm<Model> imm(Model(), modified_imm_options(), Pi0, Vector<4>(1.0, 0.0, 0.0, 0.0), Vector<2>(0.0, 1.0),
                  Covariance<2>::Zero());
   auto expect_transition = [&](const Matrix<4, 4>& expected) {
@@ -529,11 +535,7 @@ TEST(Imm, ALikelihoodPenaltyLowersItsModesLogOddsByItself) {
   // One step from the same mu(0) and Pi: the drifting mode's log-odds against mode 0 fall by the
   // penalty, its log-likelihood too; the other modes' are untouched.
   using Model = OffsetModesWithADriftingOne;
-  Matrix<4, 4> Pi;
-  Pi << 0.79, 0.1, 0.1, 0.01,  //
-      0.3, 0.6, 0.1, 0.0,      //
-      0.3, 0.1, 0.6, 0.0,      //
-      0.2, 0.0, 0.0, 0.8;
+  const Matrix<4, 4> Pi = drifting_one_transition();
   const Vector<4> mu0(0.7, 0.1, 0.1, 0.1);
   Model penalised;
   penalised.drifting.likelihood_penalty = 0.37;
