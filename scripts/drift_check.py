@@ -1,9 +1,9 @@
 #!/usr/bin/env python3
 """The drift branch's figures on the `ramp` scenario (docs/drift.md): flies seeds 1..RUNS with
 `copterhealth run` and prints, per estimator, the position RMSE, the identification in the two
-drift intervals (GPS 50-60 s, barometer 70-90 s), the false alarms on the healthy steps after the
-GPS drift (from 60 s), the first recognition after each drift's onset, and the mean H over the
-steps where the true position is outside the health set.
+drift intervals (GPS 50-60 s, barometer 70-90 s) and in both pooled by steps, the false alarms
+on the healthy steps after the GPS drift (from 60 s), the first recognition after each drift's
+onset, and the mean H over the steps where the true position is outside the health set.
 
     python3 scripts/drift_check.py --cli build/copterhealth --out drift-check --set estimator.drift_branch=true
 """
@@ -44,6 +44,7 @@ def flight_figures(path, eps):
             outside.append(float(row["H"]))
     return {"rmse": math.sqrt(squared / len(rows)),
             "drift": {name: (right / steps, first) for name, (right, steps, first) in drift.items()},
+            "both_drifts": sum(right for right, _, _ in drift.values()) / sum(steps for _, steps, _ in drift.values()),
             "false_alarms": false_alarms / max(healthy, 1), "outside": outside}
 
 
@@ -68,19 +69,20 @@ def main():
             figures[name].append(flight_figures(os.path.join(folder, name, "flight.csv"), args.eps))
         print(f"\rseed {seed}/{args.runs}", end="", file=sys.stderr, flush=True)
     print(file=sys.stderr)
-    print("| estimator | RMSE [m] | GPS drift id. | first [s] | baro drift id. | first [s] | "
+    print("| estimator | RMSE [m] | GPS drift id. | first [s] | baro drift id. | first [s] | both drifts id. | "
           "false alarms after 60 s | steps outside | mean H outside |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for name, flights in figures.items():
         outside = [h for f in flights for h in f["outside"]]
         cells = [f"{statistics.mean(f['rmse'] for f in flights):.3f}"]
         if name == "ekf":
-            cells += ["-"] * 5
+            cells += ["-"] * 6
         else:
             for drift in DRIFTS:
                 cells.append(f"{statistics.mean(f['drift'][drift][0] for f in flights):.3f}")
                 firsts = [f["drift"][drift][1] for f in flights if f["drift"][drift][1] is not None]
                 cells.append(f"{statistics.mean(firsts):.2f} (max {max(firsts):.2f})" if firsts else "never")
+            cells.append(f"{statistics.mean(f['both_drifts'] for f in flights):.3f}")
             cells.append(f"{statistics.mean(f['false_alarms'] for f in flights):.4f} "
                          f"(max {max(f['false_alarms'] for f in flights):.3f})")
         cells += [str(len(outside)), f"{statistics.mean(outside):.3f}" if outside else "-"]
