@@ -25,8 +25,7 @@ GPS_LOST = (130.0, 160.0)  # [s] (ramp.yaml)
 def nees(row):
     """e^T P^-1 e of the position estimate's error e, P its 3 x 3 covariance (Cramer's rule)."""
     e = [float(row["est_p" + c]) - float(row["p" + c]) for c in "xyz"]
-    entry = {(i, j): float(row[f"P_p{'xyz'[min(i, j)]}_p{'xyz'[max(i, j)]}"]) for i in range(3) for j in range(3)}
-    P = [[entry[i, j] for j in range(3)] for i in range(3)]
+    P = [[float(row[f"P_p{'xyz'[min(i, j)]}_p{'xyz'[max(i, j)]}"]) for j in range(3)] for i in range(3)]
 
     def det(M):
         return (M[0][0] * (M[1][1] * M[2][2] - M[1][2] * M[2][1]) - M[0][1] * (M[1][0] * M[2][2] - M[1][2] * M[2][0])
