@@ -88,12 +88,13 @@ nlohmann::json fly_case_study(const multicopter::Scenario& scenario, const std::
     std::fprintf(stderr, "[%zu/%zu] %-13s flying and evaluating ...", e + 1, estimators.size(), estimators[e].c_str());
     std::filesystem::create_directories(out / name);
     io::AtomicOutputFile flight_csv(out / name / "flight.csv");
-    io::write_flight_header(flight_csv.stream());
+    const auto& horizons = scenario.health.forecast.horizons;
+    io::write_flight_header(flight_csv.stream(), horizons);
     auto flight = evaluation::fly_and_evaluate(
         scenario, seed, estimators[e],
         [&](const multicopter::StepRecord& step, const multicopter::EstimateSnapshot& estimate,
             const evaluation::HealthOfStep& health) {
-          io::write_flight_row(flight_csv.stream(), step, estimate, health, /*with_truth=*/true);
+          io::write_flight_row(flight_csv.stream(), step, estimate, health, /*with_truth=*/true, horizons.size());
           flight_csv.check();
         });
     flight_csv.commit();

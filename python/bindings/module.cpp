@@ -443,7 +443,7 @@ class Estimator {
   std::string name_;
   evaluation::RecordedStepEstimator estimator_;
   multicopter::MissionPoint mission_;
-  evaluation::HealthOfStep health_{std::nan(""), std::nan("")};
+  evaluation::HealthOfStep health_{std::nan(""), std::nan(""), {}};
   evaluation::RecordedStepRules rules_;
 };
 

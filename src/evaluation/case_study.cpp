@@ -4,6 +4,8 @@
 #include <chrono>
 
 #include "copterhealth/core/error.hpp"
+#include "copterhealth/core/random.hpp"
+#include "copterhealth/multicopter/health_prediction.hpp"
 #include "copterhealth/multicopter/observers.hpp"
 
 namespace copterhealth::evaluation {
@@ -27,6 +29,7 @@ class TimedObserver final : public Observer {
     return estimate;
   }
   void snapshot(EstimateSnapshot& out) const override { inner_.snapshot(out); }
+  bool mode_estimates(ModeEstimates& out) const override { return inner_.mode_estimates(out); }
   double seconds_per_step() const {
     return steps_ ? std::chrono::duration<double>(elapsed_).count() / static_cast<double>(steps_) : 0.0;
   }
@@ -38,6 +41,9 @@ class TimedObserver final : public Observer {
   long steps_ = 0;
 };
 
+/// The stream of the predictions' random numbers (the simulator's are 0 and 1).
+constexpr std::uint64_t kPredictionStream = 2;
+
 }  // namespace
 
 EstimatorFlight fly_and_evaluate(const Scenario& scenario, std::uint64_t seed, const std::string& estimator,
@@ -45,11 +51,20 @@ EstimatorFlight fly_and_evaluate(const Scenario& scenario, std::uint64_t seed, c
   const auto observer = observer_for(estimator, scenario, "estimator");
   TimedObserver timed(*observer);
   FlightEvaluator evaluator(scenario, /*with_truth=*/true);
+  const HealthPredictor predictor(scenario);
+  const std::uint64_t prediction_seed = Random::derive_seed(seed, kPredictionStream);
   EstimateSnapshot estimate;
+  ModeEstimates modes;
+  health::Forecast forecast;
   simulate(scenario, seed, timed, [&](const StepRecord& step, const Observer& in_loop) {
     in_loop.snapshot(estimate);
     timed.step_timer.start();
-    const HealthOfStep health = evaluator.add(step, estimate);
+    EvaluatedStep evaluated = evaluated_step(step, estimate, /*with_truth=*/true);
+    if (predictor.due(step.k) && in_loop.mode_estimates(modes)) {
+      forecast = predictor.predict(step.k, modes, step.y, Random::derive_seed(prediction_seed, step.k));
+      evaluated.forecast = &forecast;
+    }
+    const HealthOfStep health = evaluator.add(evaluated);
     timed.step_timer.stop();
     timed.step_timer.record();
     if (sink) sink(step, estimate, health);

@@ -32,22 +32,31 @@ EvaluatedStep evaluated_step(const StepRecord& step, const EstimateSnapshot& est
 
 HealthOfStep health_of(const EstimateSnapshot& estimate, const Vector3& centre, const health::HealthSet& set) {
   return {set.probability(estimate.position_mixture.view(), centre),
-          static_cast<double>(set.contains(position(estimate.mean), centre))};
+          static_cast<double>(set.contains(position(estimate.mean), centre)), {}};
 }
 
-FlightEvaluator::FlightEvaluator(const health::HealthSet& set, double window, std::optional<TruthSchedule> truth)
+ForecastHorizons forecast_horizons(const health::ForecastSettings& settings, double T) {
+  return {settings.horizons, settings.horizon_steps(T)};
+}
+
+FlightEvaluator::FlightEvaluator(const health::HealthSet& set, double window, std::optional<TruthSchedule> truth,
+                                 const ForecastHorizons& horizons)
     : set_(set), windows_(window) {
-  if (truth) metrics_.emplace(std::move(truth->intervals), kHealthStatusCount, truth->T);
+  if (!truth) return;
+  metrics_.emplace(std::move(truth->intervals), kHealthStatusCount, truth->T);
+  if (!horizons.horizons.empty()) forecast_score_.emplace(horizons.horizons, horizons.steps);
 }
 
 FlightEvaluator::FlightEvaluator(const Scenario& scenario, bool with_truth)
     : FlightEvaluator(scenario.health.set, scenario.health.window,
                       with_truth ? std::optional<TruthSchedule>(TruthSchedule{status_intervals(scenario), scenario.T})
-                                 : std::nullopt) {}
+                                 : std::nullopt,
+                      forecast_horizons(scenario.health.forecast, scenario.T)) {}
 
 HealthOfStep FlightEvaluator::add(const EvaluatedStep& step) {
+  if (step.forecast) latest_forecast_ = *step.forecast;
   const HealthOfStep health{set_.probability(step.mixture->view(), step.centre),
-                            static_cast<double>(set_.contains(step.position, step.centre))};
+                            static_cast<double>(set_.contains(step.position, step.centre)), latest_forecast_};
   if (auto window = windows_.add(step.t, health.H)) interval_health_.push_back(*window);
   ++steps_;
   H_sum_ += health.H;
@@ -67,6 +76,7 @@ HealthOfStep FlightEvaluator::add(const EvaluatedStep& step) {
     outcome.H = health.H;
     outcome.H_threshold = health.H_threshold;
     metrics_->add(outcome);
+    if (forecast_score_) forecast_score_->add(outcome.healthy_event, step.forecast, health.H, health.H_threshold);
   }
   return health;
 }
@@ -83,7 +93,10 @@ FlightEvaluation FlightEvaluator::evaluation() const {
   }
   evaluation.interval_health = interval_health_;
   if (auto window = windows_.in_progress()) evaluation.interval_health.push_back(*window);
-  if (metrics_) evaluation.metrics = metrics_->finish();
+  if (metrics_) {
+    evaluation.metrics = metrics_->finish();
+    if (forecast_score_) evaluation.metrics->forecasts = forecast_score_->finish();
+  }
   return evaluation;
 }
 

@@ -7,7 +7,6 @@
 namespace copterhealth::evaluation {
 namespace {
 
-constexpr int kReliabilityBins = 10;
 constexpr int kHealthy = 1;
 
 std::optional<double> ratio(long numerator, long denominator) {
@@ -23,10 +22,7 @@ MetricsAccumulator::MetricsAccumulator(std::vector<Interval> intervals, int stat
       T_(T),
       hold_steps_(std::max(1L, std::lround(hold / T))),
       per_interval_(intervals_.size()),
-      confusion_(static_cast<std::size_t>(status_count), std::vector<long>(static_cast<std::size_t>(status_count) + 1, 0)),
-      bin_count_(kReliabilityBins, 0),
-      bin_sum_H_(kReliabilityBins, 0.0),
-      bin_events_(kReliabilityBins, 0.0) {
+      confusion_(static_cast<std::size_t>(status_count), std::vector<long>(static_cast<std::size_t>(status_count) + 1, 0)) {
   if (intervals_.empty()) throw std::invalid_argument("metrics: no interval");
 }
 
@@ -49,10 +45,7 @@ void MetricsAccumulator::add(const StepOutcome& step) {
   const double event = step.healthy_event ? 1.0 : 0.0;
   brier_sum_ += (step.H - event) * (step.H - event);
   brier_threshold_sum_ += (step.H_threshold - event) * (step.H_threshold - event);
-  const int bin = std::clamp(static_cast<int>(step.H * kReliabilityBins), 0, kReliabilityBins - 1);
-  ++bin_count_[bin];
-  bin_sum_H_[bin] += step.H;
-  bin_events_[bin] += event;
+  reliability_.add(step.H, step.healthy_event);
 
   if (!step.status_recognised) return;
   has_modes_ = true;
@@ -103,14 +96,81 @@ FlightMetrics MetricsAccumulator::finish() const {
   }
   metrics.brier = steps_ ? brier_sum_ / steps_ : 0.0;
   metrics.brier_threshold = steps_ ? brier_threshold_sum_ / steps_ : 0.0;
-  for (int b = 0; b < kReliabilityBins; ++b) {
-    ReliabilityBin bin{static_cast<double>(b) / kReliabilityBins, static_cast<double>(b + 1) / kReliabilityBins,
-                       bin_count_[b], std::nullopt, std::nullopt};
+  metrics.reliability = reliability_.bins();
+  return metrics;
+}
+
+void ReliabilityTable::add(double forecast, bool event) {
+  const int bin = std::clamp(static_cast<int>(forecast * kBins), 0, kBins - 1);
+  ++count_[bin];
+  sum_forecast_[bin] += forecast;
+  events_[bin] += event ? 1.0 : 0.0;
+}
+
+std::vector<ReliabilityBin> ReliabilityTable::bins() const {
+  std::vector<ReliabilityBin> bins;
+  for (int b = 0; b < kBins; ++b) {
+    ReliabilityBin bin{static_cast<double>(b) / kBins, static_cast<double>(b + 1) / kBins, count_[b], std::nullopt,
+                       std::nullopt};
     if (bin.count > 0) {
-      bin.mean_H = bin_sum_H_[b] / bin.count;
-      bin.observed = bin_events_[b] / bin.count;
+      bin.mean_H = sum_forecast_[b] / bin.count;
+      bin.observed = events_[b] / bin.count;
     }
-    metrics.reliability.push_back(bin);
+    bins.push_back(bin);
+  }
+  return bins;
+}
+
+ForecastScore::ForecastScore(std::span<const double> horizons, std::span<const long> horizon_steps) {
+  if (horizons.size() != horizon_steps.size()) throw std::invalid_argument("ForecastScore: horizons and steps differ");
+  for (std::size_t h = 0; h < horizons.size(); ++h) {
+    if (horizon_steps[h] < 1 || (h > 0 && horizon_steps[h] <= horizon_steps[h - 1]))
+      throw std::invalid_argument("ForecastScore: horizon steps must be >= 1 and increase");
+    PerHorizon horizon;
+    horizon.horizon = horizons[h];
+    horizon.steps = horizon_steps[h];
+    horizons_.push_back(horizon);
+  }
+}
+
+void ForecastScore::add(bool inside, const health::Forecast* made, double H, double H_threshold) {
+  ++step_;
+  if (!inside) last_outside_ = step_;
+  // A forecast made at step s is resolved for horizon N at step s + N: its event is that the
+  // truth was inside at every step s+1..s+N.
+  for (const Pending& pending : pending_) {
+    for (std::size_t h = 0; h < horizons_.size(); ++h) {
+      PerHorizon& horizon = horizons_[h];
+      if (pending.step + horizon.steps != step_) continue;
+      const bool event = last_outside_ <= pending.step;
+      const double e = event ? 1.0 : 0.0, forecast = pending.forecast.H[h];
+      ++horizon.forecasts;
+      horizon.events += event;
+      horizon.brier += (forecast - e) * (forecast - e);
+      horizon.brier_current_H += (pending.H - e) * (pending.H - e);
+      horizon.brier_threshold += (pending.H_threshold - e) * (pending.H_threshold - e);
+      horizon.reliability.add(forecast, event);
+    }
+  }
+  while (!pending_.empty() && pending_.front().step + horizons_.back().steps <= step_) pending_.pop_front();
+  if (made && !horizons_.empty()) pending_.push_back({step_, *made, H, H_threshold});
+}
+
+std::vector<ForecastMetrics> ForecastScore::finish() const {
+  std::vector<ForecastMetrics> metrics;
+  for (const PerHorizon& horizon : horizons_) {
+    ForecastMetrics m;
+    m.horizon = horizon.horizon;
+    m.forecasts = horizon.forecasts;
+    if (horizon.forecasts > 0) {
+      const double n = static_cast<double>(horizon.forecasts);
+      m.event_rate = horizon.events / n;
+      m.brier = horizon.brier / n;
+      m.brier_current_H = horizon.brier_current_H / n;
+      m.brier_threshold = horizon.brier_threshold / n;
+    }
+    m.reliability = horizon.reliability.bins();
+    metrics.push_back(m);
   }
   return metrics;
 }

@@ -7,17 +7,33 @@ namespace copterhealth::io {
 
 using namespace multicopter;
 
-std::vector<std::string> flight_columns() {
-  std::vector<std::string> columns = {"k", "t", "mode_true", "anomaly", "px", "py", "pz", "y_px", "y_py", "y_pz"};
-  for (auto& column : estimate_columns()) columns.push_back(column);
-  for (const char* column : {"H", "H_threshold", "pM_x", "pM_y", "pM_z"}) columns.emplace_back(column);
+std::vector<std::string> prediction_columns(std::span<const double> horizons) {
+  std::vector<std::string> columns;
+  for (double horizon : horizons) columns.push_back("H_pred_" + format_number(horizon) + "s");
   return columns;
 }
 
-void write_flight_header(std::ostream& out) { write_header(out, flight_columns()); }
+void write_prediction_cells(CsvLine& line, const health::Forecast& forecast, std::size_t horizons) {
+  for (std::size_t h = 0; h < horizons; ++h) {
+    line << ',';
+    if (static_cast<int>(h) < forecast.count) line << forecast.H[h];
+  }
+}
+
+std::vector<std::string> flight_columns(std::span<const double> horizons) {
+  std::vector<std::string> columns = {"k", "t", "mode_true", "anomaly", "px", "py", "pz", "y_px", "y_py", "y_pz"};
+  for (auto& column : estimate_columns()) columns.push_back(column);
+  for (const char* column : {"H", "H_threshold", "pM_x", "pM_y", "pM_z"}) columns.emplace_back(column);
+  for (auto& column : prediction_columns(horizons)) columns.push_back(column);
+  return columns;
+}
+
+void write_flight_header(std::ostream& out, std::span<const double> horizons) {
+  write_header(out, flight_columns(horizons));
+}
 
 void write_flight_row(std::ostream& out, const StepRecord& step, const EstimateSnapshot& estimate,
-                      const evaluation::HealthOfStep& health, bool with_truth) {
+                      const evaluation::HealthOfStep& health, bool with_truth, std::size_t horizons) {
   CsvLine line(out);
   line << step.k << ',' << step.t << ',';
   if (with_truth) {
@@ -30,6 +46,7 @@ void write_flight_row(std::ostream& out, const StepRecord& step, const EstimateS
   write_estimate_cells(line, estimate);
   line << ',' << health.H << ',' << health.H_threshold;
   for (int i = 0; i < 3; ++i) line << ',' << step.mission->position[i];
+  write_prediction_cells(line, health.H_pred, horizons);
   line << '\n';
 }
 

@@ -17,6 +17,14 @@ json optional_json(const std::optional<T>& value) {
 }
 }  // namespace
 
+json reliability_json(const std::vector<evaluation::ReliabilityBin>& reliability) {
+  json bins = json::array();
+  for (const auto& b : reliability)
+    bins.push_back({{"bin_low", b.low}, {"bin_high", b.high}, {"count", b.count},
+                    {"mean_H", optional_json(b.mean_H)}, {"observed", optional_json(b.observed)}});
+  return bins;
+}
+
 json to_json(const evaluation::FlightMetrics& m) {
   json j;
   j["steps"] = m.steps;
@@ -45,12 +53,19 @@ json to_json(const evaluation::FlightMetrics& m) {
   j["no_mode_share"] = optional_json(m.no_mode_share);
   j["brier"] = m.brier;
   j["brier_threshold"] = m.brier_threshold;
-  json bins = json::array();
-  for (const auto& b : m.reliability)
-    bins.push_back({{"bin_low", b.low}, {"bin_high", b.high}, {"count", b.count},
-                    {"mean_H", optional_json(b.mean_H)}, {"observed", optional_json(b.observed)}});
-  j["reliability"] = bins;
+  j["reliability"] = reliability_json(m.reliability);
   j["mean_H_per_interval"] = m.mean_H_per_interval;
+  json forecasts = json::array();
+  for (const auto& f : m.forecasts)
+    forecasts.push_back({{"horizon", f.horizon},
+                         {"column", "H_pred_" + format_number(f.horizon) + "s"},
+                         {"forecasts", f.forecasts},
+                         {"event_rate", f.event_rate},
+                         {"brier", f.brier},
+                         {"brier_current_H", f.brier_current_H},
+                         {"brier_threshold", f.brier_threshold},
+                         {"reliability", reliability_json(f.reliability)}});
+  j["prediction"] = forecasts;
   return j;
 }
 

@@ -245,6 +245,19 @@ void read_anomalies(const YAML::Node& node, const std::string& file, Scenario& s
 void read_health(MapReader map, multicopter::HealthSettings& health) {
   health.set.eps = checked(map, "eps", health.set.eps, positive, "> 0 [m]");
   health.window = checked(map, "window", health.window, positive, "> 0 [s]");
+  health::ForecastSettings& forecast = health.forecast;
+  if (const YAML::Node horizons = map.take("horizons")) {
+    if (!horizons.IsSequence()) map.fail(horizons, map.field("horizons"), "expected a list of horizons [s]");
+    forecast.horizons = map.numbers(horizons, map.field("horizons"), horizons.size());
+  }
+  forecast.interval = checked(map, "prediction_interval", forecast.interval, positive, "> 0 [s]");
+  if (const YAML::Node particles = map.node()["prediction_particles"]) {
+    const double count = map.number("prediction_particles", forecast.particles);
+    if (count != std::floor(count) || count < 1 || count > 100000)
+      map.fail(particles, map.field("prediction_particles"), "must be a whole number in [1, 100000]");
+    forecast.particles = static_cast<int>(count);
+  }
+  if (const auto problem = forecast.problem()) map.fail(map.node(), map.field("horizons"), *problem);
   if (const YAML::Node region = map.take("region"))
     if (!region.IsScalar() || !health::parse(region.Scalar(), health.set.region))
       map.fail(region, map.field("region"), "expected ball or box");

@@ -1,5 +1,7 @@
 #include "copterhealth/multicopter/estimator_observers.hpp"
 
+#include <limits>
+
 #include "copterhealth/core/error.hpp"
 
 namespace copterhealth::multicopter {
@@ -16,6 +18,24 @@ hybrid::ImmOptions with_scenario_settings(hybrid::ImmOptions options, const Scen
   options.consistency_memory = scenario.estimator.consistency_window / scenario.T;
   options.unexplained_ratio = scenario.estimator.unexplained_ratio;
   return options;
+}
+
+/// Per row, the variance [SI units^2] with which a mode of observation `observation` corrects the
+/// state (ModeEstimate::row_variance): R_ii / H_ii^2 on a trusted row, (R_ii + V_i) / H_ii^2 on a
+/// suspect row under `inflate`, infinite on a suspect row under `drop` and `discard` and on the
+/// rows of a stuck or drifting sensor, which move the mode's own reading model, not the state.
+template <class ObservationType>
+Vector<kStateDim> correction_variance(const ObservationType& observation, hybrid::ObservationPolicy policy) {
+  Vector<kStateDim> variance;
+  for (int i = 0; i < kStateDim; ++i) {
+    const double scale = observation.H(i, i);
+    const bool unused = (observation.has_stuck_rows && observation.stuck[i]) ||
+                        (observation.has_drift_rows && observation.drift[i]) ||
+                        (observation.suspect[i] && policy != hybrid::ObservationPolicy::inflate);
+    const double R = observation.R(i, i) + (observation.suspect[i] ? observation.anomaly_variance[i] : 0.0);
+    variance[i] = unused ? std::numeric_limits<double>::infinity() : R / (scale * scale);
+  }
+  return variance;
 }
 
 }  // namespace
@@ -46,6 +66,15 @@ const State& EkfObserver::step(const ObserverInput& input) {
 
 void EkfObserver::snapshot(EstimateSnapshot& out) const {
   single_gaussian_snapshot(filter_.mean(), filter_.covariance(), out);
+}
+
+bool EkfObserver::mode_estimates(ModeEstimates& out) const {
+  const int mode = mode_of(HealthStatus::healthy);
+  out.count = 1;
+  out.fused = filter_.mean();
+  out.modes[0] = {1.0, filter_.mean(), filter_.covariance(),
+                  correction_variance(filter_.model().observation(mode), hybrid::ObservationPolicy::drop)};
+  return true;
 }
 
 template <class Model>
@@ -88,6 +117,18 @@ void ImmObserver<Model>::snapshot(EstimateSnapshot& out) const {
   int best = 0;
   const double largest = statuses.probabilities.maxCoeff(&best);
   statuses.recognised = largest >= options_.recognition_threshold && !filter_.unexplained() ? best + 1 : 0;
+}
+
+template <class Model>
+bool ImmObserver<Model>::mode_estimates(ModeEstimates& out) const {
+  static_assert(Model::kModeCount <= ModeEstimates::kMaxModes);
+  out.count = Model::kModeCount;
+  out.fused = filter_.mean();
+  for (int j = 0; j < Model::kModeCount; ++j)
+    out.modes[j] = {filter_.mode_probabilities()[j], filter_.mode_mean(j),
+                    filter_.uncertainty_scale() * filter_.mode_covariance(j),
+                    correction_variance(model_.observation(j), options_.policy)};
+  return true;
 }
 
 template class ImmObserver<ShsModel>;

@@ -26,6 +26,7 @@ std::vector<Interval> status_intervals(const multicopter::Scenario& scenario);
 struct HealthOfStep {
   double H = 1.0;            // eq. (13)-(14): the estimated mixture's probability of the health set
   double H_threshold = 1.0;  // Fig. 13: 1 if the fused estimate is inside the health set
+  health::Forecast H_pred;   // the latest predicted health H_N, held between predictions (count 0: none yet)
 };
 
 /// The truth of a step, when the flight has it.
@@ -43,6 +44,7 @@ struct EvaluatedStep {
   const multicopter::StatusEstimate* statuses = nullptr; // nullptr: an estimator without statuses
   Vector3 centre = Vector3::Zero();                      // pM(k), the centre of the health set
   std::optional<StepTruth> truth;
+  const health::Forecast* forecast = nullptr;            // H_N predicted at this step; nullptr: none
 };
 
 /// A simulated or recorded step of the paper's model and its observer's estimate, as an
@@ -76,11 +78,22 @@ struct TruthSchedule {
   double T = 0.0;  // the step [s]
 };
 
+/// The horizons of the predicted health, for scoring it against the truth.
+struct ForecastHorizons {
+  std::vector<double> horizons;  // [s]
+  std::vector<long> steps;       // the same in steps
+};
+
+/// The horizons of a scenario's forecast settings, in steps of T.
+ForecastHorizons forecast_horizons(const health::ForecastSettings& settings, double T);
+
 class FlightEvaluator {
  public:
   /// `window`: the interval health's window [s]; `truth`: the schedule of true statuses when
-  /// the steps carry the truth.
-  FlightEvaluator(const health::HealthSet& set, double window, std::optional<TruthSchedule> truth = std::nullopt);
+  /// the steps carry the truth; `horizons`: those of the predictions the steps carry, scored with
+  /// the truth.
+  FlightEvaluator(const health::HealthSet& set, double window, std::optional<TruthSchedule> truth = std::nullopt,
+                  const ForecastHorizons& horizons = {});
   /// The scenario's health set and window, and its schedule when `with_truth`.
   FlightEvaluator(const multicopter::Scenario& scenario, bool with_truth);
 
@@ -100,6 +113,8 @@ class FlightEvaluator {
   health::IntervalHealthAccumulator windows_;
   std::vector<health::IntervalHealth> interval_health_;
   std::optional<MetricsAccumulator> metrics_;
+  std::optional<ForecastScore> forecast_score_;
+  health::Forecast latest_forecast_;
   long steps_ = 0;
   double H_sum_ = 0.0;
   std::array<long, multicopter::kVerdictCount> recognised_{};

@@ -5,11 +5,15 @@
 // Statuses are integers 1..S (1 = healthy); a recognised status of 0 means "none recognised".
 #pragma once
 
+#include <array>
+#include <deque>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
 #include "copterhealth/core/types.hpp"
+#include "copterhealth/health/forecast.hpp"
 
 namespace copterhealth::evaluation {
 
@@ -47,6 +51,33 @@ struct ReliabilityBin {
   std::optional<double> observed;   // frequency of the true event in the bin
 };
 
+/// Ten equal bins of a probability forecast, each with the mean forecast and the frequency of
+/// the event in it (a reliability diagram).
+class ReliabilityTable {
+ public:
+  static constexpr int kBins = 10;
+  void add(double forecast, bool event);
+  std::vector<ReliabilityBin> bins() const;
+
+ private:
+  std::array<long, kBins> count_{};
+  std::array<double, kBins> sum_forecast_{}, events_{};
+};
+
+/// The predicted health H_N scored against what the truth did (docs/health-prediction.md): the
+/// event is "the true position stayed in the health set at every step k+1..k+N", and the
+/// forecasts are those made at least N steps before the flight's end. The two baselines are the
+/// current H(k) and the 0/1 rule at k used as forecasts of the same event.
+struct ForecastMetrics {
+  double horizon = 0.0;          // N T [s]
+  long forecasts = 0;            // scored forecasts
+  double event_rate = 0.0;       // share of them after which the truth stayed inside
+  double brier = 0.0;            // mean (H_N - event)^2
+  double brier_current_H = 0.0;  // mean (H(k) - event)^2
+  double brier_threshold = 0.0;  // mean (H_threshold(k) - event)^2
+  std::vector<ReliabilityBin> reliability;  // of H_N
+};
+
 struct FlightMetrics {
   long steps = 0;
   double position_rmse = 0.0;                          // [m]
@@ -62,6 +93,7 @@ struct FlightMetrics {
   double brier_threshold = 0.0;                        // the same for the 0/1 rule
   std::vector<ReliabilityBin> reliability;             // 10 bins of H
   std::vector<double> mean_H_per_interval;
+  std::vector<ForecastMetrics> forecasts;              // one per horizon; empty without prediction
 };
 
 class MetricsAccumulator {
@@ -101,8 +133,37 @@ class MetricsAccumulator {
   long correct_ = 0, no_mode_ = 0, healthy_steps_ = 0, false_alarms_ = 0;
   std::vector<std::vector<long>> confusion_;
   double brier_sum_ = 0.0, brier_threshold_sum_ = 0.0;
-  std::vector<long> bin_count_;
-  std::vector<double> bin_sum_H_, bin_events_;
+  ReliabilityTable reliability_;
+};
+
+/// Scores forecasts of H_N against the truth, step by step (constant memory per pending forecast).
+class ForecastScore {
+ public:
+  /// The horizons [s] and in steps (increasing, at least one step).
+  ForecastScore(std::span<const double> horizons, std::span<const long> horizon_steps);
+
+  /// The next step: whether the truth is in the health set, and, when a forecast was made at this
+  /// step, it (for the horizons in order) with the step's H and 0/1 rule.
+  void add(bool inside, const health::Forecast* made, double H, double H_threshold);
+  std::vector<ForecastMetrics> finish() const;
+
+ private:
+  struct Pending {
+    long step = 0;
+    health::Forecast forecast;
+    double H = 0.0, H_threshold = 0.0;
+  };
+  struct PerHorizon {
+    double horizon = 0.0;
+    long steps = 0;
+    long forecasts = 0, events = 0;
+    double brier = 0.0, brier_current_H = 0.0, brier_threshold = 0.0;
+    ReliabilityTable reliability;
+  };
+  std::vector<PerHorizon> horizons_;
+  std::deque<Pending> pending_;
+  long step_ = 0;
+  long last_outside_ = 0;  // the last step with the truth outside (0: none yet)
 };
 
 }  // namespace copterhealth::evaluation

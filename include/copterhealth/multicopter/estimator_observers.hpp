@@ -20,6 +20,7 @@ class EkfObserver final : public Observer {
   void reset(const State& initial_estimate, const StateCovariance& initial_covariance) override;
   const State& step(const ObserverInput& input) override;
   void snapshot(EstimateSnapshot& out) const override;
+  bool mode_estimates(ModeEstimates& out) const override;
   const hybrid::Ekf<ShsModel>& filter() const { return filter_; }
 
  private:
@@ -38,6 +39,7 @@ class ImmObserver final : public Observer {
   void reset(const State& initial_estimate, const StateCovariance& initial_covariance) override;
   const State& step(const ObserverInput& input) override;
   void snapshot(EstimateSnapshot& out) const override;
+  bool mode_estimates(ModeEstimates& out) const override;
   const hybrid::Imm<Model>& filter() const { return filter_; }
 
  private:

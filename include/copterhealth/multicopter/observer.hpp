@@ -32,6 +32,25 @@ struct EstimateSnapshot {
   std::optional<StatusEstimate> statuses;  // empty for an observer without health statuses
 };
 
+/// One mode's full-state estimate, for predicting the health (health_prediction.hpp): mu_j(k),
+/// x_j(k|k), P_j(k|k) (scaled as the health degree scales it) and, per measurement row, the
+/// variance [SI units^2] with which the mode corrects the state from that row's reading
+/// (infinite: a row it does not correct the state with).
+struct ModeEstimate {
+  double weight = 0.0;
+  State mean = State::Zero();
+  StateCovariance covariance = StateCovariance::Zero();
+  Vector<kStateDim> row_variance = Vector<kStateDim>::Zero();
+};
+
+/// The observer's mode estimates and the fused estimate the controller flies on.
+struct ModeEstimates {
+  static constexpr int kMaxModes = health::PositionMixture::kMaxComponents;
+  std::array<ModeEstimate, kMaxModes> modes{};
+  int count = 0;
+  State fused = State::Zero();
+};
+
 class Observer {
  public:
   virtual ~Observer() = default;
@@ -42,6 +61,9 @@ class Observer {
   virtual const State& step(const ObserverInput& input) = 0;
   /// The distribution after the last step.
   virtual void snapshot(EstimateSnapshot& out) const = 0;
+  /// The mode estimates after the last step; false (and `out` untouched) for an observer that
+  /// has none to predict from (the ideal and measured observers).
+  virtual bool mode_estimates(ModeEstimates& /*out*/) const { return false; }
 };
 
 /// The estimate is the truth (for testing the controller and the plant).

@@ -10,6 +10,7 @@
 #include <string_view>
 #include <vector>
 
+#include "copterhealth/health/forecast.hpp"
 #include "copterhealth/health/health_set.hpp"
 #include "copterhealth/hybrid/options.hpp"
 #include "copterhealth/multicopter/controller.hpp"
@@ -40,6 +41,7 @@ struct BlockDeviations {
 struct HealthSettings {
   health::HealthSet set;     // eps = 0.3 m (paper value), the ball of Definition 2, around the setpoint
   double window = 5.0;       // interval health window [s] (paper value)
+  health::ForecastSettings forecast;  // predicted health H_N (beyond the paper)
 };
 
 /// The units in which the estimators see the measurement rows (the state stays in SI units).
