@@ -81,3 +81,42 @@ TEST(Metrics, EstimatorWithoutModesHasNoModeMetrics) {
 
 }  // namespace
 }  // namespace copterhealth::evaluation
+
+namespace copterhealth::evaluation {
+namespace {
+
+TEST(ForecastScore, ScoresEachForecastAgainstWhetherTheTruthStayedInsideOverItsHorizon) {
+  const std::vector<double> horizons = {0.02, 0.04};
+  const std::vector<long> steps = {2, 4};
+  ForecastScore score(horizons, steps);
+  health::Forecast at1;
+  at1.count = 2;
+  at1.H = {0.9, 0.6};
+  health::Forecast at3;
+  at3.count = 2;
+  at3.H = {0.2, 0.1};
+  // Steps 1..8, the truth outside at step 4 only. The forecast of step 1 covers steps 2-3 (inside:
+  // event 1) and 2-5 (event 0); that of step 3 covers 4-5 (event 0) and 4-7 (event 0). A forecast
+  // made at step 6 is not scored: its 4-step horizon ends after the flight, its 2-step one at 8.
+  health::Forecast at6 = at3;
+  for (long k = 1; k <= 8; ++k) {
+    const health::Forecast* made = k == 1 ? &at1 : k == 3 ? &at3 : k == 6 ? &at6 : nullptr;
+    score.add(/*inside=*/k != 4, made, /*H=*/0.5, /*H_threshold=*/1.0);
+  }
+  const auto metrics = score.finish();
+  ASSERT_EQ(metrics.size(), 2u);
+  EXPECT_EQ(metrics[0].forecasts, 3);  // steps 1, 3 and 6 (its 2-step horizon ends at 8)
+  EXPECT_NEAR(metrics[0].event_rate, 2.0 / 3.0, 1e-15);  // 1: inside 2-3; 3: out at 4; 6: inside 7-8
+  EXPECT_NEAR(metrics[0].brier, ((0.9 - 1) * (0.9 - 1) + 0.2 * 0.2 + (0.2 - 1) * (0.2 - 1)) / 3, 1e-15);
+  EXPECT_NEAR(metrics[0].brier_current_H, 0.25, 1e-15);
+  EXPECT_NEAR(metrics[0].brier_threshold, 1.0 / 3.0, 1e-15);
+  EXPECT_EQ(metrics[1].forecasts, 2);
+  EXPECT_DOUBLE_EQ(metrics[1].event_rate, 0.0);
+  EXPECT_NEAR(metrics[1].brier, (0.6 * 0.6 + 0.1 * 0.1) / 2, 1e-15);
+  EXPECT_DOUBLE_EQ(metrics[1].brier_threshold, 1.0);
+  EXPECT_EQ(metrics[1].reliability[6].count, 1);  // H_N = 0.6 in [0.6, 0.7)
+  EXPECT_DOUBLE_EQ(*metrics[1].reliability[6].observed, 0.0);
+}
+
+}  // namespace
+}  // namespace copterhealth::evaluation
