@@ -127,7 +127,8 @@ int evaluate_steps(const EvaluateOptions& options) {
     flight_csv.emplace(output->path() / "flight.csv");
   }
   std::ostream& out = streaming ? std::cout : flight_csv->stream();
-  io::write_flight_header(out);
+  const auto& horizons = scenario.health.forecast.horizons;
+  io::write_flight_header(out, horizons);
 
   if (flight.has_truth()) estimator.emplace(scenario, options.estimator, true);
   multicopter::StepRecord step;
@@ -138,7 +139,7 @@ int evaluate_steps(const EvaluateOptions& options) {
     } catch (const NumericalError& e) {  // readings the model cannot take (1e300, say): the input's
       throw InputError(flight.source(), flight.line(), "", std::string("the estimator cannot take this row: ") + e.what());
     }
-    io::write_flight_row(out, step, estimator->estimate(), health, flight.has_truth());
+    io::write_flight_row(out, step, estimator->estimate(), health, flight.has_truth(), horizons.size());
     if (flight_csv) flight_csv->check();
     if (streaming) out.flush();
   }

@@ -101,6 +101,7 @@ nlohmann::json fly_case_study(const multicopter::Scenario& scenario, const std::
     io::write_interval_health_csv((out / name / "interval_health.csv").string(), flight.interval_health);
     nlohmann::json entry = io::estimator_entry_json(*flight.metrics, flight.summary.mean_H, flight.step_time);
     entry["time_per_cycle_us"] = flight.seconds_per_cycle * 1e6;
+    io::add_prediction_time(entry, flight.prediction_time);
     metrics["estimators"][name] = entry;
     std::fprintf(stderr, " done in %.2f s\n",
                  std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());

@@ -150,8 +150,9 @@ py::dict simulate(const py::object& scenario_name, std::optional<std::uint64_t> 
 
 /// The estimator's outputs, step by step.
 struct EvaluationColumns {
-  std::vector<double> t, x_est, mu, H, H_threshold;
+  std::vector<double> t, x_est, mu, H, H_threshold, H_pred;
   std::vector<std::int64_t> mode_id;
+  std::vector<double> horizons;  // of the H_pred columns [s]
 
   void add(const multicopter::StepRecord& step, const multicopter::EstimateSnapshot& estimate,
            const evaluation::HealthOfStep& health) {
@@ -162,6 +163,8 @@ struct EvaluationColumns {
     mode_id.push_back(estimate.statuses ? estimate.statuses->recognised : -1);
     H.push_back(health.H);
     H_threshold.push_back(health.H_threshold);
+    for (std::size_t h = 0; h < horizons.size(); ++h)
+      H_pred.push_back(static_cast<int>(h) < health.H_pred.count ? health.H_pred.H[h] : std::nan(""));
   }
   py::dict to_dict() const {
     py::dict out;
@@ -171,6 +174,10 @@ struct EvaluationColumns {
     out["mode_id"] = vector_array(mode_id);
     out["H"] = vector_array(H);
     out["H_threshold"] = vector_array(H_threshold);
+    if (!horizons.empty()) {
+      out["H_pred"] = matrix_array(H_pred, horizons.size());
+      out["horizons"] = vector_array(horizons);
+    }
     return out;
   }
 };
@@ -228,6 +235,7 @@ py::dict evaluate_arrays(const py::dict& data, evaluation::RecordedStepEstimator
   std::optional<evaluation::RecordedStepEstimator> with_truth_estimator;
   if (with_truth) estimator = &with_truth_estimator.emplace(scenario, estimator_name, true);
   EvaluationColumns columns;
+  columns.horizons = scenario.health.forecast.horizons;
   StepChecks checks{source, {}};
   using Rules = evaluation::RecordedStepRules;
   {
@@ -331,6 +339,7 @@ py::dict evaluate_log(const std::string& path, const std::string& compass, const
 py::dict evaluate_steps(io::RecordedFlightCsv& flight, const std::string& path, const multicopter::Scenario& scenario,
                         const std::string& estimator_name) {
   EvaluationColumns columns;
+  columns.horizons = scenario.health.forecast.horizons;
   {
     py::gil_scoped_release release;
     evaluation::RecordedStepEstimator estimator(scenario, estimator_name, flight.has_truth());

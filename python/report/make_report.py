@@ -100,11 +100,12 @@ def _float_column(values):
         return np.array([float(v) if v != "" else math.nan for v in values], dtype=float)
 
 
-def read_csv_columns(path, columns=None, string_columns=("anomaly",)):
+def read_csv_columns(path, columns=None, string_columns=("anomaly",), prefixes=()):
     """A header-row CSV as {column name: array}, selecting by name (appended columns are harmless).
 
-    Only `columns` are converted (all when None; absent ones are simply not in the result):
-    converting the unused ones would cost more than reading the file.
+    Only `columns` and the columns whose names start with one of `prefixes` are converted (all
+    when `columns` is None; absent ones are simply not in the result): converting the unused ones
+    would cost more than reading the file.
     """
     with open(path, newline="") as f:
         reader = csv.reader(f)
@@ -121,7 +122,7 @@ def read_csv_columns(path, columns=None, string_columns=("anomaly",)):
     result = {}
     transposed = zip(*rows) if rows else ((),) * len(header)
     for name, values in zip(header, transposed):
-        if name not in wanted:
+        if name not in wanted and not name.startswith(tuple(prefixes)):
             continue
         if name in string_columns:
             result[name] = np.array(values, dtype=object)
@@ -185,7 +186,8 @@ class RunData:
             flight_path = os.path.join(outdir, own.get("flight", os.path.join(e, "flight.csv")))
             if os.path.isfile(flight_path):
                 self.flights[e] = read_csv_columns(
-                    flight_path, FLIGHT_COLUMNS + ["mu_%d" % j for j in range(1, self.status_count + 1)])
+                    flight_path, FLIGHT_COLUMNS + ["mu_%d" % j for j in range(1, self.status_count + 1)],
+                    prefixes=("H_pred_",))
             else:
                 self.notes.append("%s/flight.csv not found." % e)
             ih_path = os.path.join(outdir, own.get("interval_health", os.path.join(e, "interval_health.csv")))
@@ -550,6 +552,10 @@ class FigureMaker:
             elif len(starts):  # windows with gaps or overlaps: one segment each
                 axes[1].hlines(values, starts, ends, color=self.run.colours[e], linewidth=1.6,
                                label=label)
+            strict = ih.get("H_strict")
+            if strict is not None and len(starts) and np.isfinite(strict).any():
+                axes[1].hlines(strict, starts, ends, color="#333333", linewidth=1.2, linestyle="--",
+                               label="strict interval $H$ (Definition 3, forecast at the window's start)")
         axes[1].set_ylabel("interval health\ndegree")
         for ax in axes:
             ax.set_ylim(-0.04, 1.06)
@@ -589,6 +595,89 @@ class FigureMaker:
         fig.suptitle("Health by comparing the estimate with the health set, eps = %s m "
                      "(cf. paper Fig. 13)" % _short(self.run.metrics.get("eps")),
                      fontsize=11)
+        return fig
+
+    # -- predicted health -------------------------------------------------------------------
+    def prediction_columns(self, e):
+        """The H_pred_<N>s columns of an estimator's flight.csv as (horizon [s], name), by horizon."""
+        data = self.run.flights.get(e) or {}
+        found = []
+        for name in data:
+            if name.startswith("H_pred_") and name.endswith("s"):
+                try:
+                    found.append((float(name[len("H_pred_"):-1]), name))
+                except ValueError:
+                    pass
+        return sorted(found)
+
+    def predicted_health(self):
+        e = "modified_imm"
+        columns = self.prediction_columns(e)
+        if not columns:
+            raise MissingData("%s/flight.csv has no H_pred column (health.horizons is empty)" % e)
+        fig, axes = self.time_figure(1, height_per_panel=2.8)
+        ax = axes[0]
+        t, H = self.run.flight(e, "t", "H")
+        ax.plot(t, H, color=self.run.colours[e], linewidth=0.9, label="$H(k)$, now")
+        styles = ["-", "--", ":", "-."]
+        for i, (horizon, name) in enumerate(columns):
+            values, = self.run.flight(e, name)
+            ax.plot(t, values, color="#333333", linewidth=0.9, linestyle=styles[i % len(styles)],
+                    drawstyle="steps-post", label="$H_N$, next %s s" % _short(horizon))
+        horizon, _name = columns[-1]
+        try:
+            inside = self.run.true_event(e)
+        except MissingData:
+            inside = None
+        if inside is not None and len(t) > 1:
+            steps = max(1, int(round(horizon / (t[1] - t[0]))))
+            outside = np.concatenate([np.cumsum(1.0 - inside), [np.nan] * steps])
+            stays = np.array([outside[k + steps] - outside[k] == 0 for k in range(len(t))], dtype=float)
+            stays[len(t) - steps:] = np.nan
+            ax.plot(t, stays, color=TRUTH_COLOUR, linewidth=0.7, alpha=0.7, drawstyle="steps-pre",
+                    label="truth: stayed inside over the next %s s (1) or not (0)" % _short(horizon))
+        ax.set_ylim(-0.04, 1.06)
+        ax.set_ylabel("health degree")
+        self.top_legend(axes)
+        fig.suptitle("Predicted health from the %s, eps = %s m" % (
+            self.run.display_name(e), _short(self.run.metrics.get("eps"))), fontsize=11)
+        return fig
+
+    def prediction_reliability(self):
+        fig = self.Figure(figsize=(7.5, 6.5), dpi=self.dpi, layout="constrained")
+        ax = fig.subplots(1, 1)
+        ax.plot([0, 1], [0, 1], color="black", linewidth=0.8, linestyle=":", label="perfect calibration")
+        drawn = 0
+        for e in self.run.estimators:
+            entries = self.run.estimator_metrics(e).get("prediction") or []
+            if not entries:
+                continue
+            longest = entries[-1]
+            points = [(b.get("mean_H"), b.get("observed"), b.get("count") or 0)
+                      for b in longest.get("reliability") or []
+                      if b.get("mean_H") is not None and b.get("observed") is not None]
+            if not points:
+                continue
+            px, py, pc = map(np.array, zip(*points))
+            colour = self.run.colours[e]
+            ax.plot(px, py, color=colour, linewidth=1.0, alpha=0.8)
+            ax.scatter(px, py, s=12 + 60 * np.sqrt(pc / max(1.0, pc.max())), color=colour, zorder=3,
+                       label="%s: Brier %s (H now %s, 0/1 rule %s; %d forecasts)" % (
+                           self.run.short_name(e), _fixed(longest.get("brier"), 4),
+                           _fixed(longest.get("brier_current_H"), 4),
+                           _fixed(longest.get("brier_threshold"), 4), longest.get("forecasts") or 0))
+            drawn += 1
+        if not drawn:
+            raise MissingData("metrics.json has no prediction entry")
+        ax.set_xlim(-0.04, 1.04)
+        ax.set_ylim(-0.04, 1.04)
+        ax.set_xlabel("forecast: mean predicted health $H_N$ in the bin")
+        ax.set_ylabel("observed frequency of staying inside over the horizon")
+        ax.grid(True, linewidth=0.4, alpha=0.5)
+        ax.legend(loc="upper left", fontsize=7.5)
+        fig.suptitle("Reliability of the predicted health at %s s" % _short(
+            (self.run.estimator_metrics(self.run.estimators[0]).get("prediction") or [{}])[-1].get("horizon")),
+            fontsize=11)
         return fig
 
     # -- reliability ------------------------------------------------------------------------
@@ -736,6 +825,15 @@ FIGURES = (
      "mean H (marker area grows with the bin's count); hollow triangles are the 0/1 rule's two "
      "forecasts. Closer to the diagonal is better calibrated; the simulator gives the ground "
      "truth the paper did not have.", "reliability", ESTIMATORS),
+    ("predicted_health.png", None,
+     "Predicted health H<sub>N</sub> (docs/health-prediction.md) of the modified IMM: the "
+     "probability that the truth stays in the health set over the next N s, beside H(k) and "
+     "what the truth did.", "predicted_health", ("modified_imm",)),
+    ("prediction_reliability.png", None,
+     "Reliability of the predicted health at the longest horizon: per bin of H<sub>N</sub>, the "
+     "observed frequency of &lsquo;the truth stayed inside over the horizon&rsquo;; the legend "
+     "gives its Brier score beside those of H(k) and the 0/1 rule used as forecasts of the same "
+     "event.", "prediction_reliability", ESTIMATORS),
     ("confusion_matrices.png", None,
      "Confusion matrices of true vs recognised status, classic and modified IMM (counts of "
      "steps, colour = share of the row; green frame: recognised = true).", "confusion",

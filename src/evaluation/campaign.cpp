@@ -75,27 +75,34 @@ std::vector<SweepPoint> sweep_points(const CampaignSpec& spec) {
 const std::vector<std::string>& run_metric_names() {
   static const std::vector<std::string> names = {
       "position_rmse", "identification_accuracy", "false_alarm_rate", "no_mode_share", "detection_delay",
-      "detected_share", "brier", "brier_threshold", "mean_H", "time_per_cycle_us"};
+      "detected_share", "brier", "brier_threshold", "mean_H", "time_per_cycle_us",
+      "brier_pred", "brier_pred_current_H", "brier_pred_threshold", "brier_pred_gain_current_H",
+      "brier_pred_gain_threshold", "brier_strict", "brier_interval", "brier_strict_gain"};
   return names;
 }
 
 double run_metric(const RunMetrics& m, std::size_t index) {
   const double values[] = {m.position_rmse, m.identification_accuracy, m.false_alarm_rate, m.no_mode_share,
                            m.detection_delay, m.detected_share, m.brier, m.brier_threshold, m.mean_H,
-                           m.time_per_cycle_us};
+                           m.time_per_cycle_us, m.brier_pred, m.brier_pred_current_H, m.brier_pred_threshold,
+                           m.brier_pred_gain_current_H, m.brier_pred_gain_threshold, m.brier_strict,
+                           m.brier_interval, m.brier_strict_gain};
   return values[index];
 }
 
 void set_run_metric(RunMetrics& m, std::size_t index, double value) {
   double* fields[] = {&m.position_rmse, &m.identification_accuracy, &m.false_alarm_rate, &m.no_mode_share,
                       &m.detection_delay, &m.detected_share, &m.brier, &m.brier_threshold, &m.mean_H,
-                      &m.time_per_cycle_us};
+                      &m.time_per_cycle_us, &m.brier_pred, &m.brier_pred_current_H, &m.brier_pred_threshold,
+                      &m.brier_pred_gain_current_H, &m.brier_pred_gain_threshold, &m.brier_strict,
+                      &m.brier_interval, &m.brier_strict_gain};
   *fields[index] = value;
 }
 
 MetricRange run_metric_range(std::size_t index) {
   const std::string& name = run_metric_names()[index];
   const bool unbounded = name == "position_rmse" || name == "detection_delay" || name == "time_per_cycle_us";
+  if (name.ends_with("_gain") || name.find("_gain_") != std::string::npos) return {-1.0, 1.0};
   return {0.0, unbounded ? HUGE_VAL : 1.0};
 }
 
@@ -121,6 +128,19 @@ RunMetrics run_metrics(const EstimatorFlight& flight) {
   m.brier_threshold = metrics.brier_threshold;
   m.mean_H = flight.summary.steps > 0 ? flight.summary.mean_H : kNaN;
   m.time_per_cycle_us = flight.seconds_per_cycle * 1e6;
+  if (!metrics.forecasts.empty() && metrics.forecasts.back().forecasts > 0) {
+    const ForecastMetrics& longest = metrics.forecasts.back();
+    m.brier_pred = longest.brier;
+    m.brier_pred_current_H = longest.brier_current_H;
+    m.brier_pred_threshold = longest.brier_threshold;
+    m.brier_pred_gain_current_H = longest.brier_current_H - longest.brier;
+    m.brier_pred_gain_threshold = longest.brier_threshold - longest.brier;
+  }
+  if (metrics.strict_interval) {
+    m.brier_strict = metrics.strict_interval->brier_strict;
+    m.brier_interval = metrics.strict_interval->brier_mean;
+    m.brier_strict_gain = m.brier_interval - m.brier_strict;
+  }
   return m;
 }
 

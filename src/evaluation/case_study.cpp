@@ -4,8 +4,6 @@
 #include <chrono>
 
 #include "copterhealth/core/error.hpp"
-#include "copterhealth/core/random.hpp"
-#include "copterhealth/multicopter/health_prediction.hpp"
 #include "copterhealth/multicopter/observers.hpp"
 
 namespace copterhealth::evaluation {
@@ -41,9 +39,6 @@ class TimedObserver final : public Observer {
   long steps_ = 0;
 };
 
-/// The stream of the predictions' random numbers (the simulator's are 0 and 1).
-constexpr std::uint64_t kPredictionStream = 2;
-
 }  // namespace
 
 EstimatorFlight fly_and_evaluate(const Scenario& scenario, std::uint64_t seed, const std::string& estimator,
@@ -51,19 +46,13 @@ EstimatorFlight fly_and_evaluate(const Scenario& scenario, std::uint64_t seed, c
   const auto observer = observer_for(estimator, scenario, "estimator");
   TimedObserver timed(*observer);
   FlightEvaluator evaluator(scenario, /*with_truth=*/true);
-  const HealthPredictor predictor(scenario);
-  const std::uint64_t prediction_seed = Random::derive_seed(seed, kPredictionStream);
+  FlightPredictor predictor(scenario, seed);
   EstimateSnapshot estimate;
-  ModeEstimates modes;
-  health::Forecast forecast;
   simulate(scenario, seed, timed, [&](const StepRecord& step, const Observer& in_loop) {
     in_loop.snapshot(estimate);
-    timed.step_timer.start();
     EvaluatedStep evaluated = evaluated_step(step, estimate, /*with_truth=*/true);
-    if (predictor.due(step.k) && in_loop.mode_estimates(modes)) {
-      forecast = predictor.predict(step.k, modes, step.y, Random::derive_seed(prediction_seed, step.k));
-      evaluated.forecast = &forecast;
-    }
+    predictor.add(evaluated, step, in_loop, evaluator);  // timed on its own: it runs beside the filter
+    timed.step_timer.start();
     const HealthOfStep health = evaluator.add(evaluated);
     timed.step_timer.stop();
     timed.step_timer.record();
@@ -77,6 +66,7 @@ EstimatorFlight fly_and_evaluate(const Scenario& scenario, std::uint64_t seed, c
   flight.interval_health = std::move(evaluation.interval_health);
   flight.seconds_per_cycle = timed.seconds_per_step();
   flight.step_time = timed.step_timer.summary(scenario.T);
+  flight.prediction_time = predictor.prediction_time();
   return flight;
 }
 

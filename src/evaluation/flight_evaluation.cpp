@@ -1,5 +1,7 @@
 #include "copterhealth/evaluation/flight_evaluation.hpp"
 
+#include "copterhealth/core/random.hpp"
+
 namespace copterhealth::evaluation {
 
 using namespace multicopter;
@@ -57,7 +59,14 @@ HealthOfStep FlightEvaluator::add(const EvaluatedStep& step) {
   if (step.forecast) latest_forecast_ = *step.forecast;
   const HealthOfStep health{set_.probability(step.mixture->view(), step.centre),
                             static_cast<double>(set_.contains(step.position, step.centre)), latest_forecast_};
-  if (auto window = windows_.add(step.t, health.H)) interval_health_.push_back(*window);
+  const bool opens = windows_.opens_window(step.t);
+  if (auto window = windows_.add(step.t, health.H)) {
+    close_window(*window, window_inside_, window_score_);
+    interval_health_.push_back(*window);
+  }
+  if (opens) window_inside_ = true;
+  if (step.window_strict) windows_.set_strict(*step.window_strict);
+  if (step.truth) window_inside_ = window_inside_ && set_.contains(step.truth->position, step.centre) == 1;
   ++steps_;
   H_sum_ += health.H;
   if (step.statuses) {
@@ -81,6 +90,10 @@ HealthOfStep FlightEvaluator::add(const EvaluatedStep& step) {
   return health;
 }
 
+void FlightEvaluator::close_window(const health::IntervalHealth& window, bool inside, WindowScore& score) const {
+  if (metrics_ && window.strict) score.add(*window.strict, window.health, inside);
+}
+
 FlightEvaluation FlightEvaluator::evaluation() const {
   FlightEvaluation evaluation;
   FlightSummary& summary = evaluation.summary;
@@ -92,12 +105,52 @@ FlightEvaluation FlightEvaluator::evaluation() const {
     for (int j = 0; j < kHealthStatusCount; ++j) summary.mean_status_probability[j] = probability_sum_[j] / n;
   }
   evaluation.interval_health = interval_health_;
-  if (auto window = windows_.in_progress()) evaluation.interval_health.push_back(*window);
+  WindowScore window_score = window_score_;
+  if (auto window = windows_.in_progress()) {
+    close_window(*window, window_inside_, window_score);
+    evaluation.interval_health.push_back(*window);
+  }
   if (metrics_) {
     evaluation.metrics = metrics_->finish();
     if (forecast_score_) evaluation.metrics->forecasts = forecast_score_->finish();
+    if (window_score.result().windows > 0) evaluation.metrics->strict_interval = window_score.result();
   }
   return evaluation;
+}
+
+namespace {
+/// The streams of the predictions' random numbers (the simulator's are 0 and 1).
+constexpr std::uint64_t kPredictionStream = 2, kWindowStream = 3;
+}  // namespace
+
+FlightPredictor::FlightPredictor(const Scenario& scenario, std::uint64_t seed)
+    : predictor_(scenario),
+      interval_(scenario.health.forecast.interval),
+      last_step_(scenario.step_count()),
+      window_steps_(std::max(1L, std::lround(scenario.health.window / scenario.T))),
+      prediction_seed_(Random::derive_seed(seed, kPredictionStream)),
+      window_seed_(Random::derive_seed(seed, kWindowStream)) {}
+
+void FlightPredictor::add(EvaluatedStep& evaluated, const StepRecord& step, const Observer& observer,
+                          const FlightEvaluator& evaluator, const MissionPoint* hold) {
+  const bool due = predictor_.due(step.k), opens_window = predictor_.enabled() && evaluator.opens_window(step.t);
+  if (!(due || opens_window) || !observer.mode_estimates(modes_)) return;
+  if (due) {
+    timer_.start();
+    forecast_ = predictor_.predict(step.k, modes_, step.y, Random::derive_seed(prediction_seed_, step.k), hold);
+    timer_.stop();
+    timer_.record();
+    evaluated.forecast = &forecast_;
+  }
+  if (opens_window) {
+    // A window the flight ends in is forecast over the steps it has (at least this one).
+    const long steps = std::max(1L, std::min(window_steps_, last_step_ - step.k + 1));
+    timer_.start();
+    evaluated.window_strict =
+        predictor_.predict_window(step.k, steps, modes_, step.y, Random::derive_seed(window_seed_, step.k), hold);
+    timer_.stop();
+    timer_.record();
+  }
 }
 
 }  // namespace copterhealth::evaluation

@@ -121,6 +121,25 @@ std::vector<ReliabilityBin> ReliabilityTable::bins() const {
   return bins;
 }
 
+void WindowScore::add(double strict, double mean, bool event) {
+  const double e = event ? 1.0 : 0.0;
+  ++sums_.windows;
+  sums_.event_rate += e;
+  sums_.brier_strict += (strict - e) * (strict - e);
+  sums_.brier_mean += (mean - e) * (mean - e);
+}
+
+StrictIntervalMetrics WindowScore::result() const {
+  StrictIntervalMetrics m = sums_;
+  if (m.windows > 0) {
+    const double n = static_cast<double>(m.windows);
+    m.event_rate /= n;
+    m.brier_strict /= n;
+    m.brier_mean /= n;
+  }
+  return m;
+}
+
 ForecastScore::ForecastScore(std::span<const double> horizons, std::span<const long> horizon_steps) {
   if (horizons.size() != horizon_steps.size()) throw std::invalid_argument("ForecastScore: horizons and steps differ");
   for (std::size_t h = 0; h < horizons.size(); ++h) {

@@ -49,7 +49,8 @@ RecordedStepEstimator::RecordedStepEstimator(multicopter::Scenario scenario, con
                                              bool with_truth)
     : scenario_(std::move(scenario)),
       observer_(estimator_for(estimator, scenario_)),
-      evaluator_(scenario_, with_truth) {}
+      evaluator_(scenario_, with_truth),
+      predictor_(scenario_, scenario_.seed) {}
 
 HealthOfStep RecordedStepEstimator::add(const multicopter::StepRecord& step) {
   throw_if_interrupted();
@@ -63,7 +64,11 @@ HealthOfStep RecordedStepEstimator::add(const multicopter::StepRecord& step) {
   observer_->step({step.u, step.y, step.truth});
   observer_->snapshot(estimate_);
   ++steps_;
-  const HealthOfStep health = evaluator_.add(step, estimate_);
+  EvaluatedStep evaluated = evaluated_step(step, estimate_, evaluator_.has_truth());
+  timer_.stop();
+  predictor_.add(evaluated, step, *observer_, evaluator_, step.mission);  // timed on its own
+  timer_.start();
+  const HealthOfStep health = evaluator_.add(evaluated);
   timer_.stop();
   timer_.record();
   return health;

@@ -32,6 +32,7 @@ std::optional<IntervalHealth> IntervalHealthAccumulator::add(double t, double he
     window_index_ = index;
     sum_ = 0.0;
     count_ = 0;
+    strict_.reset();
   }
   sum_ += health;
   ++count_;
@@ -52,7 +53,11 @@ std::optional<IntervalHealth> IntervalHealthAccumulator::in_progress() const {
 IntervalHealth IntervalHealthAccumulator::current() const {
   const double t_start = origin_ + static_cast<double>(window_index_) * window_length_;
   const double t_end = origin_ + static_cast<double>(window_index_ + 1) * window_length_;
-  return {t_start, t_end, sum_ / static_cast<double>(count_), count_};
+  return {t_start, t_end, sum_ / static_cast<double>(count_), count_, strict_};
+}
+
+bool IntervalHealthAccumulator::opens_window(double t) const {
+  return !started_ || static_cast<long>(std::floor((t - origin_) / window_length_)) != window_index_;
 }
 
 std::vector<IntervalHealth> interval_health(std::span<const HealthSample> samples, double window_length) {

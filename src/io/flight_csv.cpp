@@ -52,9 +52,10 @@ void write_flight_row(std::ostream& out, const StepRecord& step, const EstimateS
 
 void write_interval_health_csv(const std::string& path, const std::vector<health::IntervalHealth>& windows) {
   AtomicOutputFile out(path);
-  out.stream() << "t_start,t_end,H_interval\n";
+  out.stream() << "t_start,t_end,H_interval,H_strict\n";
   for (const auto& w : windows)
-    out.stream() << format_number(w.t_start) << ',' << format_number(w.t_end) << ',' << format_number(w.health) << '\n';
+    out.stream() << format_number(w.t_start) << ',' << format_number(w.t_end) << ',' << format_number(w.health) << ','
+                 << (w.strict ? format_number(*w.strict) : "") << '\n';
   out.commit();
 }
 

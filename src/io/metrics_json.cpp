@@ -66,6 +66,13 @@ json to_json(const evaluation::FlightMetrics& m) {
                          {"brier_threshold", f.brier_threshold},
                          {"reliability", reliability_json(f.reliability)}});
   j["prediction"] = forecasts;
+  if (m.strict_interval)
+    j["strict_interval"] = {{"windows", m.strict_interval->windows},
+                            {"event_rate", m.strict_interval->event_rate},
+                            {"brier_strict", m.strict_interval->brier_strict},
+                            {"brier_mean", m.strict_interval->brier_mean}};
+  else
+    j["strict_interval"] = nullptr;
   return j;
 }
 
@@ -131,6 +138,17 @@ void add_step_time(json& document, const StepTimeSummary& step_time) {
                               {"p999", ns(step_time.p999)},
                               {"max", ns(step_time.max)}};
   document["realtime_margin"] = step_time.realtime_margin;
+}
+
+void add_prediction_time(json& document, const StepTimeSummary& prediction_time) {
+  if (prediction_time.steps == 0) return;
+  const auto ns = [](double us) { return std::round(us * 1e3) / 1e3; };
+  document["prediction_time_us"] = {{"count", prediction_time.steps},
+                                    {"p50", ns(prediction_time.p50)},
+                                    {"p99", ns(prediction_time.p99)},
+                                    {"max", ns(prediction_time.max)}};
+  document["prediction_margin"] =
+      prediction_time.max > 0.0 ? prediction_time.sample_period * 1e6 / prediction_time.max : 0.0;
 }
 
 std::string step_time_text(const StepTimeSummary& step_time) {

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <stdexcept>
 #include <vector>
 
 #include <Eigen/Cholesky>
@@ -53,12 +54,27 @@ HealthPredictor::HealthPredictor(const Scenario& scenario)
 bool HealthPredictor::due(long k) const { return !horizon_steps_.empty() && (k - 1) % interval_steps_ == 0; }
 
 health::Forecast HealthPredictor::predict(long k, const ModeEstimates& estimate, const Measurement& latest,
-                                          std::uint64_t seed) const {
+                                          std::uint64_t seed, const MissionPoint* hold) const {
+  return first_exits(k, estimate, latest, seed, horizon_steps_, /*from_now=*/false, hold);
+}
+
+double HealthPredictor::predict_window(long k, long steps, const ModeEstimates& estimate, const Measurement& latest,
+                                       std::uint64_t seed, const MissionPoint* hold) const {
+  if (steps < 1) throw std::invalid_argument("predict_window: a window has at least one step");
+  // Steps k..k+steps-1: the trajectory's start and steps - 1 steps after it (at least one, which
+  // adds nothing to a one-step window but the sampling of its start).
+  const std::vector<long> horizon = {std::max(1L, steps - 1)};
+  return first_exits(k, estimate, latest, seed, horizon, /*from_now=*/true, hold).H[0];
+}
+
+health::Forecast HealthPredictor::first_exits(long k, const ModeEstimates& estimate, const Measurement& latest,
+                                              std::uint64_t seed, const std::vector<long>& horizon_steps,
+                                              bool from_now, const MissionPoint* hold) const {
   const health::HealthSet& set = scenario_.health.set;
-  const long steps = horizon_steps_.back();
+  const long steps = horizon_steps.back();
   // The setpoint the controller flies to at step k + i + 1 and the centre of the health set at k + i.
   std::vector<const MissionPoint*> mission(static_cast<std::size_t>(steps) + 1);
-  for (long i = 0; i <= steps; ++i) mission[i] = &scenario_.mission_at(scenario_.time_of_step(k + i));
+  for (long i = 0; i <= steps; ++i) mission[i] = hold ? hold : &scenario_.mission_at(scenario_.time_of_step(k + i));
   const Setpoint now{mission[0]->position, mission[0]->psi};
   const Input u_now = control(scenario_.vehicle, scenario_.controller, estimate.fused, now);
 
@@ -68,7 +84,7 @@ health::Forecast HealthPredictor::predict(long k, const ModeEstimates& estimate,
       health::allocate_particles({weights.data(), static_cast<std::size_t>(estimate.count)},
                                  scenario_.health.forecast.particles);
   const Vector<kStateDim> process_std = process_variance_.cwiseSqrt();
-  health::FirstPassageCount count(horizon_steps_);
+  health::FirstPassageCount count(horizon_steps);
   Random random(seed);
   for (int j = 0; j < estimate.count; ++j) {
     if (particles[j] == 0) continue;
@@ -87,8 +103,8 @@ health::Forecast HealthPredictor::predict(long k, const ModeEstimates& estimate,
       for (int i = 0; i < kStateDim; ++i) z[i] = random.normal();
       State x = mode.mean + L * z;
       State x_hat = estimate.fused;
-      long exit = health::FirstPassageCount::kNever;
-      for (long i = 1; i <= steps; ++i) {
+      long exit = from_now && !set.contains(position(x), mission[0]->position) ? 0 : health::FirstPassageCount::kNever;
+      for (long i = 1; i <= steps && exit == health::FirstPassageCount::kNever; ++i) {
         const MissionPoint& target = *mission[i - 1];
         const Input u = control(scenario_.vehicle, scenario_.controller, x_hat, {target.position, target.psi});
         for (int r = 0; r < kStateDim; ++r) z[r] = random.normal();
@@ -100,10 +116,7 @@ health::Forecast HealthPredictor::predict(long k, const ModeEstimates& estimate,
         for (int r = kAttitudeBlock; r < kAttitudeBlock + 3; ++r)
           residual[r] = std::remainder(residual[r], 2.0 * std::numbers::pi);
         x_hat = predicted + K * residual;
-        if (!set.contains(position(x), mission[i]->position)) {
-          exit = i;
-          break;
-        }
+        if (!set.contains(position(x), mission[i]->position)) exit = i;
       }
       count.add(exit);
     }

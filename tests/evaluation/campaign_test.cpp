@@ -75,7 +75,12 @@ TEST(Campaign, IntervalsOfBoundedMetricsStayInTheirRange) {
   EXPECT_GT(near_one.ci_low, 0.95);
   EXPECT_EQ(run_metric_range(rmse).highest, HUGE_VAL);
   EXPECT_EQ(aggregate({0.1, 5.0}, run_metric_range(rmse)).ci_low, 0.0);
-  for (std::size_t m = 0; m < run_metric_names().size(); ++m) EXPECT_EQ(run_metric_range(m).lowest, 0.0);
+  // Every metric is >= 0 but the differences of two Brier scores, which lie in [-1, 1].
+  for (std::size_t m = 0; m < run_metric_names().size(); ++m) {
+    const bool difference = run_metric_names()[m].find("_gain") != std::string::npos;
+    EXPECT_EQ(run_metric_range(m).lowest, difference ? -1.0 : 0.0) << run_metric_names()[m];
+    EXPECT_EQ(run_metric_range(m).highest == 1.0, difference || run_metric_range(m).highest != HUGE_VAL);
+  }
 }
 
 CampaignSpec short_campaign() {

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -65,6 +66,19 @@ struct RunMetrics {
   double brier_threshold = 0.0;
   double mean_H = 0.0;                   // the mean of H(k) over the flight's steps
   double time_per_cycle_us = 0.0;        // wall clock; the only entry that varies between runs
+  // The predicted health at the longest horizon scored against the realised event (ForecastMetrics;
+  // NaN without prediction): its Brier score, those of the current H and of the 0/1 rule as
+  // forecasts of the same event, and by how much H_N beats each (baseline minus H_N: > 0 is better).
+  double brier_pred = std::numeric_limits<double>::quiet_NaN();
+  double brier_pred_current_H = std::numeric_limits<double>::quiet_NaN();
+  double brier_pred_threshold = std::numeric_limits<double>::quiet_NaN();
+  double brier_pred_gain_current_H = std::numeric_limits<double>::quiet_NaN();
+  double brier_pred_gain_threshold = std::numeric_limits<double>::quiet_NaN();
+  // The strict interval health against "inside over the whole window" (StrictIntervalMetrics; NaN
+  // without it): its Brier score, that of eq. (15)'s mean as the forecast, and the difference.
+  double brier_strict = std::numeric_limits<double>::quiet_NaN();
+  double brier_interval = std::numeric_limits<double>::quiet_NaN();
+  double brier_strict_gain = std::numeric_limits<double>::quiet_NaN();
 };
 
 /// Names of RunMetrics' fields, in order, and access by index.

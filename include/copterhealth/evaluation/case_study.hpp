@@ -24,6 +24,8 @@ struct EstimatorFlight {
   double seconds_per_cycle = 0.0;  // wall-clock time of the observer's step, mean over the flight
   /// The CPU time of each step's estimate and H, against the scenario's T.
   StepTimeSummary step_time;
+  /// The CPU time of each prediction, against the prediction interval (FlightPredictor).
+  StepTimeSummary prediction_time;
 };
 
 /// Sees every evaluated step (to write flight.csv).

@@ -5,12 +5,15 @@
 // The sources differ only in how they produce an EvaluatedStep and what they write per step.
 #pragma once
 
+#include <cstdint>
 #include <optional>
 #include <vector>
 
+#include "copterhealth/core/step_time.hpp"
 #include "copterhealth/evaluation/metrics.hpp"
 #include "copterhealth/health/health_set.hpp"
 #include "copterhealth/health/interval_health.hpp"
+#include "copterhealth/multicopter/health_prediction.hpp"
 #include "copterhealth/multicopter/health_status.hpp"
 #include "copterhealth/multicopter/observer.hpp"
 #include "copterhealth/multicopter/scenario.hpp"
@@ -45,6 +48,9 @@ struct EvaluatedStep {
   Vector3 centre = Vector3::Zero();                      // pM(k), the centre of the health set
   std::optional<StepTruth> truth;
   const health::Forecast* forecast = nullptr;            // H_N predicted at this step; nullptr: none
+  /// The strict interval health of the window this step opens (FlightEvaluator::opens_window),
+  /// forecast at this step; empty: none.
+  std::optional<double> window_strict;
 };
 
 /// A simulated or recorded step of the paper's model and its observer's estimate, as an
@@ -100,25 +106,62 @@ class FlightEvaluator {
   /// Evaluate one step (in time order; with truth when the evaluator has a schedule).
   HealthOfStep add(const EvaluatedStep& step);
   HealthOfStep add(const multicopter::StepRecord& step, const multicopter::EstimateSnapshot& estimate) {
-    return add(evaluated_step(step, estimate, metrics_.has_value()));
+    return add(evaluated_step(step, estimate, has_truth()));
   }
 
   /// The evaluation of the steps so far; the last interval health window is the one in
   /// progress (partial).
   FlightEvaluation evaluation() const;
   const health::HealthSet& health_set() const { return set_; }
+  /// Whether a step at time t opens an interval health window.
+  bool opens_window(double t) const { return windows_.opens_window(t); }
+  bool has_truth() const { return metrics_.has_value(); }
 
  private:
+  void close_window(const health::IntervalHealth& window, bool inside, WindowScore& score) const;
+
   health::HealthSet set_;
   health::IntervalHealthAccumulator windows_;
   std::vector<health::IntervalHealth> interval_health_;
   std::optional<MetricsAccumulator> metrics_;
   std::optional<ForecastScore> forecast_score_;
+  WindowScore window_score_;
+  bool window_inside_ = true;  // the truth in the health set at every step of the window so far
   health::Forecast latest_forecast_;
   long steps_ = 0;
   double H_sum_ = 0.0;
   std::array<long, multicopter::kVerdictCount> recognised_{};
   std::array<double, multicopter::kHealthStatusCount> probability_sum_{};
+};
+
+/// The predictions of a flight of the paper's model (multicopter::HealthPredictor): at the steps
+/// it is due, H_N; at the first step of each interval health window, the window's strict interval
+/// health. Each prediction has its own seed, derived from the flight's and the step's, so the
+/// flight's numbers do not depend on them.
+class FlightPredictor {
+ public:
+  FlightPredictor(const multicopter::Scenario& scenario, std::uint64_t seed);
+
+  /// Adds to `evaluated` (the step `step` of the flight, which `evaluator` is about to take) what
+  /// is due at it, from `observer`'s mode estimates (nothing for an observer without any).
+  /// `hold`: the setpoint to hold over the horizon (a recorded flight, whose future mission is
+  /// not known at k); nullptr: the scenario's mission.
+  void add(EvaluatedStep& evaluated, const multicopter::StepRecord& step, const multicopter::Observer& observer,
+           const FlightEvaluator& evaluator, const multicopter::MissionPoint* hold = nullptr);
+
+  /// The CPU time of each prediction (H_N or a window's) so far, against the prediction interval:
+  /// run beside the filter, a prediction keeps up when it ends before the next is due.
+  StepTimeSummary prediction_time() const { return timer_.summary(interval_); }
+
+ private:
+  multicopter::HealthPredictor predictor_;
+  StepTimer timer_;
+  double interval_;
+  long last_step_;
+  long window_steps_;
+  std::uint64_t prediction_seed_, window_seed_;
+  multicopter::ModeEstimates modes_;
+  health::Forecast forecast_;
 };
 
 }  // namespace copterhealth::evaluation

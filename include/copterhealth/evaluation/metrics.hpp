@@ -78,6 +78,25 @@ struct ForecastMetrics {
   std::vector<ReliabilityBin> reliability;  // of H_N
 };
 
+/// The strict interval health of Definition 3 scored against what the truth did over each window
+/// (docs/health-prediction.md): the event is "the true position was in the health set at every
+/// step of the window"; the baseline is eq. (15)'s mean of H over the window.
+struct StrictIntervalMetrics {
+  long windows = 0;          // windows with a strict interval health
+  double event_rate = 0.0;   // share of them the truth stayed inside over
+  double brier_strict = 0.0;  // mean (H_strict - event)^2
+  double brier_mean = 0.0;    // mean (H_interval - event)^2
+};
+
+class WindowScore {
+ public:
+  void add(double strict, double mean, bool event);
+  StrictIntervalMetrics result() const;
+
+ private:
+  StrictIntervalMetrics sums_;
+};
+
 struct FlightMetrics {
   long steps = 0;
   double position_rmse = 0.0;                          // [m]
@@ -94,6 +113,7 @@ struct FlightMetrics {
   std::vector<ReliabilityBin> reliability;             // 10 bins of H
   std::vector<double> mean_H_per_interval;
   std::vector<ForecastMetrics> forecasts;              // one per horizon; empty without prediction
+  std::optional<StrictIntervalMetrics> strict_interval;  // empty without strict interval health
 };
 
 class MetricsAccumulator {

@@ -45,7 +45,8 @@ class RecordedStepEstimator {
   /// One recorded step (k, t, u, y and the mission point; the truth too when `with_truth`).
   /// The first step starts the filter at its readings (a missing one at the scenario's initial
   /// state) with P(0) = R ([choice], as the simulator starts its observer). Returns the step's
-  /// health.
+  /// health, with the predicted health (FlightPredictor; the recorded mission point held over the
+  /// horizon, its future being unknown at the step).
   HealthOfStep add(const multicopter::StepRecord& step);
 
   /// The estimate after the last step.
@@ -62,6 +63,7 @@ class RecordedStepEstimator {
   multicopter::Scenario scenario_;
   std::unique_ptr<multicopter::Observer> observer_;
   FlightEvaluator evaluator_;
+  FlightPredictor predictor_;
   multicopter::EstimateSnapshot estimate_;
   long steps_ = 0;
   StepTimer timer_;

@@ -30,6 +30,9 @@ struct IntervalHealth {
   double t_end = 0.0;
   double health = 0.0;      // H(k1, k2) of eq. (15), corrected: the mean of H
   std::size_t samples = 0;  // k2 - k1 + 1
+  /// Definition 3's strict interval health, P(inside at every step of the window), as the source
+  /// forecast it at the window's first step (docs/health-prediction.md); empty: not forecast.
+  std::optional<double> strict;
 };
 
 /// Default window length of the paper's case study [s].
@@ -46,6 +49,12 @@ class IntervalHealthAccumulator {
   /// (std::invalid_argument otherwise). Returns the window this sample closed, if any.
   std::optional<IntervalHealth> add(double t, double health);
 
+  /// Whether a sample at time t would open a new window (the first sample, or one past the window
+  /// in progress).
+  bool opens_window(double t) const;
+  /// Sets the strict interval health of the window in progress (after the add() that opened it).
+  void set_strict(double strict) { strict_ = strict; }
+
   /// The window in progress, if it has samples; the accumulator is then empty again.
   std::optional<IntervalHealth> finish();
   /// The window in progress, if it has samples, without ending it.
@@ -61,6 +70,7 @@ class IntervalHealthAccumulator {
   long window_index_ = 0;      // index n of the window in progress
   double sum_ = 0.0;           // sum of H over the window in progress
   std::size_t count_ = 0;      // its sample count
+  std::optional<double> strict_;  // its strict interval health, if forecast
   double last_t_ = 0.0;
   bool started_ = false;
 };

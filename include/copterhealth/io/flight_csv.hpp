@@ -31,7 +31,7 @@ void write_flight_row(std::ostream& out, const multicopter::StepRecord& step,
                       const multicopter::EstimateSnapshot& estimate, const evaluation::HealthOfStep& health,
                       bool with_truth, std::size_t horizons = 0);
 
-/// interval_health.csv: t_start,t_end,H_interval, written atomically.
+/// interval_health.csv: t_start,t_end,H_interval,H_strict (empty: not forecast), written atomically.
 void write_interval_health_csv(const std::string& path, const std::vector<health::IntervalHealth>& windows);
 
 }  // namespace copterhealth::io

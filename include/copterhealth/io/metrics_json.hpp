@@ -37,6 +37,9 @@ nlohmann::json estimator_entry_json(const evaluation::FlightMetrics& metrics, do
 /// A flight's step costs into `document`: "step_time_us" {p50, p99, p999, max} and
 /// "realtime_margin" (the sample period over the 99.9th percentile; docs/formats.md).
 void add_step_time(nlohmann::json& document, const StepTimeSummary& step_time);
+/// The predictions' costs into `document`: "prediction_time_us" {count, p50, p99, max} and
+/// "prediction_margin" (the prediction interval over the largest; docs/health-prediction.md).
+void add_prediction_time(nlohmann::json& document, const StepTimeSummary& prediction_time);
 /// The line the CLI prints of it: "real-time margin 120x (p99.9 33.1 us, max 80.2 us, step 4 ms)".
 std::string step_time_text(const StepTimeSummary& step_time);
 

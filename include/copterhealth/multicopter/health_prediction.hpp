@@ -28,17 +28,32 @@ class HealthPredictor {
   /// The scenario's vehicle, controller, T, Q, mission, health set and forecast settings.
   explicit HealthPredictor(const Scenario& scenario);
 
+  /// Whether the scenario asks for predictions (health.horizons not empty): also the strict
+  /// interval health, which comes with them.
+  bool enabled() const { return !horizon_steps_.empty(); }
   /// Whether step k (time t = k T) is one to predict at: step 1, then every health.prediction_interval.
   bool due(long k) const;
   /// H_N(k) for each horizon, from the estimate after step k, the reading y(k) (its NaN
   /// rows give no reading over the horizon) and a seed for this prediction's random numbers.
-  health::Forecast predict(long k, const ModeEstimates& estimate, const Measurement& latest,
-                           std::uint64_t seed) const;
+  /// `hold`: the setpoint held over the horizon (a recorded flight's, whose future mission is not
+  /// known at k); nullptr: the scenario's mission.
+  health::Forecast predict(long k, const ModeEstimates& estimate, const Measurement& latest, std::uint64_t seed,
+                           const MissionPoint* hold = nullptr) const;
+
+  /// The strict interval health of Definition 3 (eq. 12) over the window of steps k..k+steps-1,
+  /// as a forecast from the estimate after step k: P(inside at every step of it | data up to k).
+  double predict_window(long k, long steps, const ModeEstimates& estimate, const Measurement& latest,
+                        std::uint64_t seed, const MissionPoint* hold = nullptr) const;
 
   /// The horizons in steps.
   const std::vector<long>& horizon_steps() const { return horizon_steps_; }
 
  private:
+  /// H_N for `horizon_steps` (increasing); `from_now`: step k itself counts, a trajectory that
+  /// starts outside exits at step 0.
+  health::Forecast first_exits(long k, const ModeEstimates& estimate, const Measurement& latest, std::uint64_t seed,
+                               const std::vector<long>& horizon_steps, bool from_now, const MissionPoint* hold) const;
+
   Scenario scenario_;
   Vector<kStateDim> process_variance_;
   std::vector<long> horizon_steps_;
