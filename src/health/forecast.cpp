@@ -52,8 +52,8 @@ FirstPassageCount::FirstPassageCount(std::span<const long> horizon_steps) {
   if (horizon_steps.size() > static_cast<std::size_t>(kMaxHorizons))
     throw std::invalid_argument("FirstPassageCount: too many horizons");
   for (std::size_t i = 0; i < horizon_steps.size(); ++i) {
-    if (horizon_steps[i] < 1 || (i > 0 && horizon_steps[i] <= horizon_steps[i - 1]))
-      throw std::invalid_argument("FirstPassageCount: horizon steps must be >= 1 and increase");
+    if (horizon_steps[i] < 0 || (i > 0 && horizon_steps[i] <= horizon_steps[i - 1]))
+      throw std::invalid_argument("FirstPassageCount: horizon steps must be >= 0 and increase");
     steps_[i] = horizon_steps[i];
   }
   count_ = static_cast<int>(horizon_steps.size());

@@ -61,9 +61,8 @@ health::Forecast HealthPredictor::predict(long k, const ModeEstimates& estimate,
 double HealthPredictor::predict_window(long k, long steps, const ModeEstimates& estimate, const Measurement& latest,
                                        std::uint64_t seed, const MissionPoint* hold) const {
   if (steps < 1) throw std::invalid_argument("predict_window: a window has at least one step");
-  // Steps k..k+steps-1: the trajectory's start and steps - 1 steps after it (at least one, which
-  // adds nothing to a one-step window but the sampling of its start).
-  const std::vector<long> horizon = {std::max(1L, steps - 1)};
+  // Steps k..k+steps-1: the trajectory's start and steps - 1 steps after it.
+  const std::vector<long> horizon = {steps - 1};
   return first_exits(k, estimate, latest, seed, horizon, /*from_now=*/true, hold).H[0];
 }
 

@@ -121,5 +121,28 @@ TEST(HealthPrediction, AgreesWithTheLoopOfAFrozenImmThatDeadReckonsWithAStuckGps
   expect_agreement<ImmObserver<StuckAwareShsModel>>(scenario, "modified_imm", 3.0, 2000);
 }
 
+TEST(HealthPrediction, AOneStepWindowIsTheHealthDegreeOfTheEstimate) {
+  // P(inside at step k | data up to k) is H(k) of eq. (13)-(14), which the health degree computes
+  // by quadrature to 1e-9: the window forecast samples it.
+  const Scenario scenario = io::load_scenario(
+      "marginal", {{"anomalies", "[{sensor: gps, kind: lost, start: 0, end: 100}]"}, {"health.eps", "0.1"}});
+  const Frozen frozen = settle(scenario, "modified_imm", 3.0);
+  Scenario predicting = scenario;
+  const long samples = 20000;
+  predicting.health.forecast.particles = static_cast<int>(samples);
+  const HealthPredictor predictor(predicting);
+  ModeEstimates modes;
+  ASSERT_TRUE(frozen.observer->mode_estimates(modes));
+  EstimateSnapshot snapshot;
+  frozen.observer->snapshot(snapshot);
+  const double H = scenario.health.set.probability(snapshot.position_mixture.view(), scenario.mission.front().position);
+  ASSERT_GT(H, 0.2);
+  ASSERT_LT(H, 0.8);
+  const double window = predictor.predict_window(frozen.k, 1, modes, frozen.last_reading, 5);
+  EXPECT_NEAR(window, H, 4 * std::sqrt(H * (1 - H) / samples));
+  // A longer window can only be harder to stay inside over.
+  EXPECT_LE(predictor.predict_window(frozen.k, 100, modes, frozen.last_reading, 5), window);
+}
+
 }  // namespace
 }  // namespace copterhealth::multicopter

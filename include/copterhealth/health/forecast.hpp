@@ -51,11 +51,12 @@ std::vector<int> allocate_particles(std::span<const double> weights, int particl
 /// where S_j(N) counts the stratum's trajectories still inside after N steps.
 class FirstPassageCount {
  public:
-  /// `horizon_steps`: N for each horizon, increasing, at least 1; at most kMaxHorizons.
+  /// `horizon_steps`: N for each horizon, increasing, at least 0 (0: the trajectory's start only,
+  /// for a model that checks it, exit step 0); at most kMaxHorizons.
   explicit FirstPassageCount(std::span<const long> horizon_steps);
 
   void begin(double weight);
-  /// A trajectory that first left the set at step `exit_step` (1..), or stayed inside over the
+  /// A trajectory that first left the set at step `exit_step` (0..), or stayed inside over the
   /// longest horizon (exit_step > its N, or kNever).
   void add(long exit_step);
   Forecast finish() const;
