@@ -9,7 +9,9 @@
 //   BM_StuckAwareImmCycle    Table 3 on the 7 modes of the stuck branch (the scenario default) + H(k)
 //   BM_MixtureHealthDegree   H(k) alone for the 4-mode modified IMM's mixtures
 //   BM_PaperScenario/<name>  the whole case study (simulation, estimator, evaluation) for one
-//                            estimator, as `copterhealth run` flies it
+//                            estimator, as `copterhealth run` flies it without predictions
+//                            (health.horizons: []); .../modified_imm_predicting with them
+//   BM_HealthPrediction/<at> one prediction of H_N (docs/health-prediction.md)
 // The estimator settings are the paper scenario's (policy discard, mixed-no-spread covariance,
 // relabelling of Pi); stuck_branch is switched off for the 4-mode benchmarks only. Targets and
 // timings: docs/performance.md.
@@ -21,6 +23,8 @@
 
 #include "copterhealth/evaluation/case_study.hpp"
 #include "copterhealth/io/scenario_file.hpp"
+#include "copterhealth/multicopter/estimator_observers.hpp"
+#include "copterhealth/multicopter/health_prediction.hpp"
 #include "paper_flight.hpp"
 
 namespace {
@@ -108,9 +112,10 @@ BENCHMARK(BM_MixtureHealthDegree);
 
 /// The whole case study for one estimator: 16 000 steps of simulation, estimator, health
 /// degree and metrics (what `copterhealth run` does per estimator, without writing files).
-void BM_PaperScenario(benchmark::State& loop, const char* estimator, bool stuck_branch) {
+void BM_PaperScenario(benchmark::State& loop, const char* estimator, bool stuck_branch, bool predicting = false) {
   Scenario scenario = io::load_scenario("paper");
   scenario.estimator.stuck_branch = stuck_branch;
+  if (!predicting) scenario.health.forecast.horizons.clear();
   for (auto _ : loop) {
     const auto flight = evaluation::fly_and_evaluate(scenario, 1, estimator);
     benchmark::DoNotOptimize(flight.metrics->brier);
@@ -120,5 +125,24 @@ BENCHMARK_CAPTURE(BM_PaperScenario, ekf, "ekf", true)->Unit(benchmark::kMillisec
 BENCHMARK_CAPTURE(BM_PaperScenario, classic_imm, "classic_imm", true)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_PaperScenario, modified_imm, "modified_imm", true)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_PaperScenario, modified_imm_4modes, "modified_imm", false)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PaperScenario, modified_imm_predicting, "modified_imm", true, true)->Unit(benchmark::kMillisecond);
+
+/// One prediction of H_N (the default 64 trajectories over 1 and 5 s) from the stuck-aware
+/// modified IMM's estimate after step k of the recorded flight: k = 2500 (healthy hover) and
+/// k = 15000 (the GPS lost since 130 s, dead-reckoned).
+void BM_HealthPrediction(benchmark::State& loop, long k) {
+  const bench::PaperFlight& r = recorded();
+  ImmObserver<StuckAwareShsModel> observer(r.scenario, modified_imm_options(r.scenario), "modified_imm");
+  observer.reset(r.scenario.initial_state, bench::initial_covariance(r.scenario));
+  const State unused_truth = State::Zero();
+  for (long i = 0; i < k; ++i) observer.step({r.u[i], r.y[i], unused_truth});
+  ModeEstimates modes;
+  observer.mode_estimates(modes);
+  const HealthPredictor predictor(r.scenario);
+  std::uint64_t seed = 0;
+  for (auto _ : loop) benchmark::DoNotOptimize(predictor.predict(k, modes, r.y[k - 1], ++seed));
+}
+BENCHMARK_CAPTURE(BM_HealthPrediction, healthy, 2500L)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_HealthPrediction, gps_lost, 15000L)->Unit(benchmark::kMillisecond);
 
 }  // namespace

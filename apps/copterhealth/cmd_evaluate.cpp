@@ -59,11 +59,12 @@ int evaluate_log(const EvaluateOptions& options) {
   for (const auto& note : opened.notes()) std::fprintf(stderr, "  %s\n", note.c_str());
 
   io::AtomicOutputFile flight_csv(out / "flight.csv");
-  io::write_log_flight_header(flight_csv.stream());
+  const auto& horizons = settings.forecast.horizons;
+  io::write_log_flight_header(flight_csv.stream(), horizons);
   const std::size_t total = flight.imu.size();
   std::size_t next_report = total / 10;
   const auto evaluation = evaluation::evaluate_recorded_flight(flight, settings, [&](const evaluation::LogStep& step) {
-    io::write_log_flight_row(flight_csv.stream(), step);
+    io::write_log_flight_row(flight_csv.stream(), step, horizons.size());
     flight_csv.check();
     if (static_cast<std::size_t>(step.k) >= next_report && total >= 1000) {
       std::fprintf(stderr, "copterhealth evaluate: %3.0f%% (t = %.1f s)\n", 100.0 * step.k / total, step.t);

@@ -288,8 +288,9 @@ py::dict evaluate_log(const std::string& path, const std::string& compass, const
   evaluation::LogEvaluationSettings settings;
   settings.imm = evaluation::log_estimator_options(estimator_name);
   for (const auto& setting : overrides) io::apply_log_setting(settings, setting.key, setting.value);
-  std::vector<double> t, x_est, mu, H, H_threshold, position_std, pM, y, test_ratio, px4_position;
+  std::vector<double> t, x_est, mu, H, H_threshold, position_std, pM, y, test_ratio, px4_position, H_pred;
   std::vector<std::int64_t> mode_id;
+  const std::vector<double>& horizons = settings.forecast.horizons;
   py::list pM_source;
   std::vector<std::string> sources;
   evaluation::LogEvaluation evaluation;
@@ -303,6 +304,8 @@ py::dict evaluate_log(const std::string& path, const std::string& compass, const
       mode_id.push_back(step.mode_id);
       H.push_back(step.H);
       H_threshold.push_back(step.H_threshold);
+      for (std::size_t h = 0; h < horizons.size(); ++h)
+        H_pred.push_back(static_cast<int>(h) < step.H_pred.count ? step.H_pred.H[h] : std::nan(""));
       position_std.insert(position_std.end(), step.position_std.data(), step.position_std.data() + 3);
       pM.insert(pM.end(), step.reference.data(), step.reference.data() + 3);
       sources.push_back(step.reference_source);
@@ -319,6 +322,10 @@ py::dict evaluate_log(const std::string& path, const std::string& compass, const
   out["mode_id"] = vector_array(mode_id);
   out["H"] = vector_array(H);
   out["H_threshold"] = vector_array(H_threshold);
+  if (!horizons.empty()) {
+    out["H_pred"] = matrix_array(H_pred, horizons.size());
+    out["horizons"] = vector_array(horizons);
+  }
   // What else flight.csv and summary.json of the CLI hold (docs/formats.md).
   out["position_std"] = matrix_array(position_std, 3);
   out["pM"] = matrix_array(pM, 3);

@@ -9,6 +9,7 @@
 #include "copterhealth/core/angle.hpp"
 #include "copterhealth/core/error.hpp"
 #include "copterhealth/core/interrupt.hpp"
+#include "copterhealth/core/random.hpp"
 
 namespace copterhealth::evaluation {
 
@@ -695,6 +696,14 @@ const TestRatios& LogFilter::step(const LogReadings& readings, const std::string
 // ---------------------------------------------------------------------------------------------
 // The evaluation: the stages wired, and the records.
 
+/// The seed of a log's predictions (a log has no seed of its own): the same log gives the same H_N.
+constexpr std::uint64_t kPredictionSeed = 1;
+/// The shortest time over which the setpoint's velocity is taken [s] ([choice]): the prediction
+/// moves the setpoint on at that velocity, as the autopilot's trajectory does, and flies the
+/// vehicle's velocity relative to it (the autopilot feeds the setpoint's velocity forward). Logs
+/// may hold their setpoints about a second (px4_fmuv3_quad_mission_rtl: 0.8 s), so 2 s spans two.
+constexpr double kSetpointVelocityTime = 2.0;
+
 LogEvaluation evaluate_recorded_flight(const RecordedFlight& flight, const LogEvaluationSettings& settings,
                                        const std::function<void(const LogStep&)>& on_step) {
   const LogCalibration calibration = calibrate(flight, settings);
@@ -711,6 +720,15 @@ LogEvaluation evaluate_recorded_flight(const RecordedFlight& flight, const LogEv
   std::map<std::string, long> sources;
 
   EnvelopeMonitor envelope(calibration.envelope);
+  multicopter::TrackingPredictor predictor(settings.forecast, settings.health_set, flight.position_loop,
+                                           settings.hold_std);
+  if (settings.forecast.enabled()) summary.notes.push_back("position loop for the prediction: " + flight.position_loop_source);
+  std::array<multicopter::KinematicEstimate, kModeCount> modes;
+  // The setpoint's velocity, over the last kSetpointVelocityTime or more while its source stays.
+  double setpoint_t = multicopter::kNaN;
+  Vector3 setpoint_then = Vector3::Zero();
+  std::string setpoint_source;
+  Vector3 setpoint_velocity = Vector3::Zero();
   LogStep step;
   LogReadings readings;
   StepTimer timer;  // a step's cost: from assembling its readings to its H
@@ -758,6 +776,26 @@ LogEvaluation evaluate_recorded_flight(const RecordedFlight& flight, const LogEv
     const HealthOfStep health = evaluator.add(evaluated);
     timer.stop();
     timer.record();
+    if (step.reference_source != setpoint_source) {
+      setpoint_t = readings.t;
+      setpoint_then = step.reference;
+      setpoint_source = step.reference_source;
+      setpoint_velocity.setZero();
+    } else if (readings.t - setpoint_t >= kSetpointVelocityTime) {
+      setpoint_velocity = (step.reference - setpoint_then) / (readings.t - setpoint_t);
+      setpoint_t = readings.t;
+      setpoint_then = step.reference;
+    }
+    if (predictor.due(readings.t)) {  // timed on its own, as it would run beside the filter
+      for (int j = 0; j < kModeCount; ++j) {
+        modes[j].weight = imm.mode_probabilities()[j];
+        modes[j].mean << imm.mode_mean(j).segment<3>(kPn), imm.mode_mean(j).segment<3>(kVn) - setpoint_velocity;
+        const multicopter::ImuModel::StateCovariance P = imm.uncertainty_scale() * imm.mode_covariance(j);
+        modes[j].covariance << P.block<3, 3>(kPn, kPn), P.block<3, 3>(kPn, kVn), P.block<3, 3>(kVn, kPn),
+            P.block<3, 3>(kVn, kVn);
+      }
+      step.H_pred = predictor.predict(readings.t, modes, step.reference, Random::derive_seed(kPredictionSeed, step.k));
+    }
     step.H = health.H;
     step.H_threshold = health.H_threshold;
     on_step(step);

@@ -296,6 +296,18 @@ RecordedFlight read_dataflash_flight(const DataFlashLog& log, const std::string&
     flight.declination = dec->second;  // radians in ArduPilot
     flight.notes.push_back("declination: COMPASS_DEC = " + std::to_string(dec->second) + " rad");
   }
+  // ArduPilot's position loop: PSC_POSXY_P and PSC_POSZ_P [1/s] give a velocity target, PSC_VELXY_P
+  // and PSC_VELZ_P [(m/s^2)/(m/s)] an acceleration, as PX4's MPC_* do; PX4's defaults otherwise.
+  std::string logged;
+  auto& gains = flight.position_loop;
+  for (auto [name, value] : {std::pair{"PSC_POSXY_P", &gains.xy_p}, std::pair{"PSC_VELXY_P", &gains.xy_vel_p},
+                             std::pair{"PSC_POSZ_P", &gains.z_p}, std::pair{"PSC_VELZ_P", &gains.z_vel_p}}) {
+    const auto p = log.parameters().find(name);
+    if (p == log.parameters().end() || !(p->second > 0) || !std::isfinite(p->second)) continue;
+    *value = p->second;
+    logged += (logged.empty() ? "" : ", ") + std::string(name) + " " + std::to_string(p->second);
+  }
+  if (!logged.empty()) flight.position_loop_source = "the log's parameters (" + logged + ")";
   flight.notes.push_back("setpoints: none mapped (reference: EKF1 position)");
   flight.sort_by_time();
   flight.drop_implausible_readings();

@@ -5,9 +5,11 @@
 #include <functional>
 #include <limits>
 #include <map>
+#include <sstream>
 #include <utility>
 
 #include "copterhealth/core/error.hpp"
+#include "copterhealth/io/flight_csv.hpp"
 #include "copterhealth/io/metrics_json.hpp"
 #include "copterhealth/io/text_file.hpp"
 
@@ -26,7 +28,7 @@ bool appended_group(const evaluation::TestRatioGroup& group) { return appended_r
 
 }  // namespace
 
-std::vector<std::string> log_flight_columns() {
+std::vector<std::string> log_flight_columns(std::span<const double> horizons) {
   std::vector<std::string> columns = {
       "k", "t", "est_px", "est_py", "est_pz", "est_vx", "est_vy", "est_vz", "est_phi", "est_theta", "est_psi",
       "est_bax", "est_bay", "est_baz", "std_px", "std_py", "std_pz"};
@@ -43,16 +45,17 @@ std::vector<std::string> log_flight_columns() {
   for (const auto& group : evaluation::kTestRatioGroups)
     if (appended_group(group)) columns.push_back("test_ratio_" + std::string(group.name));
   columns.insert(columns.end(), {"px4_nav_state", "px4_armed"});
+  for (auto& column : prediction_columns(horizons)) columns.push_back(column);
   return columns;
 }
 
-void write_log_flight_header(std::ostream& out) {
-  const auto columns = log_flight_columns();
+void write_log_flight_header(std::ostream& out, std::span<const double> horizons) {
+  const auto columns = log_flight_columns(horizons);
   for (std::size_t i = 0; i < columns.size(); ++i) out << (i ? "," : "") << columns[i];
   out << '\n';
 }
 
-void write_log_flight_row(std::ostream& out, const LogStep& step) {
+void write_log_flight_row(std::ostream& out, const LogStep& step, std::size_t horizons) {
   CsvLine line(out);
   line << step.k << ',' << step.t;
   for (int i = 0; i < 12; ++i) line << ',' << step.mean[i];
@@ -76,6 +79,7 @@ void write_log_flight_row(std::ostream& out, const LogStep& step) {
     if (appended_group(evaluation::kTestRatioGroups[g])) (line << ',').value_or_empty(step.test_ratio[g]);
   (line << ',').value_or_empty(step.flight_mode);
   (line << ',').value_or_empty(step.armed);
+  write_prediction_cells(line, step.H_pred, horizons);
   line << '\n';
 }
 
@@ -148,6 +152,9 @@ const std::map<std::string, NumericSetting>& numeric_settings() {
        {[](LogEvaluationSettings& s, double v) { s.model.initial_healthy_probability = v; }, 0.0, false, 1.0}},
       {"health.eps", {[](LogEvaluationSettings& s, double v) { s.health_set.eps = v; }, 0.0, false, kInfinity, "m"}},
       {"health.window", {[](LogEvaluationSettings& s, double v) { s.window = v; }, 0.0, false, kInfinity, "s"}},
+      {"health.prediction_interval",
+       {[](LogEvaluationSettings& s, double v) { s.forecast.interval = v; }, 0.0, false, kInfinity, "s"}},
+      {"health.hold_std", {[](LogEvaluationSettings& s, double v) { s.hold_std = v; }, 0.0, false, kInfinity, "m"}},
       {"anomaly_variance_time",
        {[](LogEvaluationSettings& s, double v) { s.anomaly_variance_time = v; }, 0.0, false, kInfinity, "s"}},
       {"hold_ratio", {[](LogEvaluationSettings& s, double v) { s.hold_ratio = v; }, 0.0, true, kInfinity}},
@@ -220,6 +227,8 @@ std::vector<std::string> log_setting_keys() {
   keys.emplace_back("calibration");
   keys.emplace_back("health.region");
   keys.emplace_back("health.centre");
+  keys.emplace_back("health.horizons");
+  keys.emplace_back("health.prediction_particles");
   keys.emplace_back("estimator.policy");
   keys.emplace_back("declination_deg");
   keys.emplace_back("tilt_from_autopilot");
@@ -262,6 +271,29 @@ void apply_log_setting(LogEvaluationSettings& settings, const std::string& key, 
     settings.health_set.centre = *source;
     return;
   }
+  if (key == "health.horizons") {  // a list in seconds: [1, 5], 1,5 or [] (none)
+    std::string list = value;
+    if (list.starts_with('[') && list.ends_with(']')) list = list.substr(1, list.size() - 2);
+    std::vector<double> horizons;
+    std::stringstream items(list);
+    for (std::string item; std::getline(items, item, ',');) {
+      std::size_t used = 0;
+      double horizon = 0.0;
+      try {
+        horizon = std::stod(item, &used);
+      } catch (const std::exception&) {
+        used = 0;
+      }
+      if (used == 0 || item.find_first_not_of(" ", used) != std::string::npos)
+        throw InputError("", 0, "--set " + key, "expected a list of horizons in seconds, e.g. [1, 5], got '" + value + "'");
+      horizons.push_back(horizon);
+    }
+    health::ForecastSettings forecast = settings.forecast;
+    forecast.horizons = horizons;
+    if (const auto problem = forecast.problem()) throw InputError("", 0, "--set " + key, *problem);
+    settings.forecast = forecast;
+    return;
+  }
   if (key == "estimator.policy") {
     if (!hybrid::parse(value, settings.imm.policy))
       throw InputError("", 0, "--set " + key, "expected drop, inflate or discard");
@@ -288,6 +320,12 @@ void apply_log_setting(LogEvaluationSettings& settings, const std::string& key, 
     if (key != name) continue;
     if (number != 0.0 && number != 1.0) throw InputError("", 0, "--set " + key, "expected 0 or 1");
     *flag = number == 1.0;
+    return;
+  }
+  if (key == "health.prediction_particles") {
+    if (number < 1.0 || number > 100000 || number != std::floor(number))
+      throw InputError("", 0, "--set " + key, "expected a whole number from 1 to 100000");
+    settings.forecast.particles = static_cast<int>(number);
     return;
   }
   if (key == "mag_reference_samples") {

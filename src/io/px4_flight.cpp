@@ -162,6 +162,21 @@ void read_range_finder(const ULog& log, RecordedFlight& flight) {
   }
 }
 
+/// The position loop's gains from the log's MPC_* parameters (PX4 v1.12 and later; a gain the log
+/// lacks keeps its PX4 default).
+void read_position_loop(const ULog& log, RecordedFlight& flight) {
+  auto& gains = flight.position_loop;
+  std::string logged;
+  for (auto [name, value] : {std::pair{"MPC_XY_P", &gains.xy_p}, std::pair{"MPC_XY_VEL_P_ACC", &gains.xy_vel_p},
+                             std::pair{"MPC_Z_P", &gains.z_p}, std::pair{"MPC_Z_VEL_P_ACC", &gains.z_vel_p}}) {
+    const auto p = log.parameters().find(name);
+    if (p == log.parameters().end() || !p->second.number() || !(*p->second.number() > 0)) continue;
+    *value = *p->second.number();
+    logged += (logged.empty() ? "" : ", ") + std::string(name) + " " + parameter_text(p->second);
+  }
+  if (!logged.empty()) flight.position_loop_source = "the log's parameters (" + logged + ")";
+}
+
 }  // namespace
 
 RecordedFlight read_px4_flight(const ULog& log) {
@@ -273,6 +288,7 @@ RecordedFlight read_px4_flight(const ULog& log) {
     missing.push_back("magnetometer (vehicle_magnetometer, sensor_mag or sensor_combined.magnetometer_ga)");
 
   read_range_finder(log, flight);
+  read_position_loop(log, flight);
 
   if (!missing.empty()) {
     std::string message = "cannot evaluate this log, missing:";

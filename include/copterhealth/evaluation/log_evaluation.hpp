@@ -232,6 +232,12 @@ struct LogEvaluationSettings {
   /// [choice] eps = 2 m around the setpoint (the reference, docs/real-flights.md).
   health::HealthSet health_set{health::Region::ball, 2.0, health::CentreSource::setpoint};
   double window = 5.0;                     // [s] interval health window
+  /// The predicted health (health.horizons, health.prediction_interval,
+  /// health.prediction_particles) with the autopilot's position loop of the log
+  /// (multicopter::TrackingPredictor) and its position-hold standard deviation health.hold_std
+  /// [m] ([choice], docs/health-prediction.md).
+  health::ForecastSettings forecast;
+  double hold_std = 0.25;
   TestRatioGates gates;
   RangeAid range_aid;
   /// [s] The GPS receiver's latency: a fix logged at t_fix measured the position at t_fix -
@@ -542,6 +548,7 @@ struct LogStep {
   std::array<double, multicopter::kHealthStatusCount> mu{};  // status probabilities, in table order
   int mode_id = 0;                          // recognised status 1..S, 0 when max mu < mu_T
   double H = 1.0, H_threshold = 1.0;
+  health::Forecast H_pred;                  // the latest predicted health (count 0: none yet)
   Vector3 reference;                        // pM
   std::string reference_source;             // per axis: S setpoint, A autopilot estimate, H hold
   std::array<double, multicopter::imu::kMeasurementDim> y{};  // the step's readings (NaN: none)

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <ostream>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -13,10 +14,12 @@
 
 namespace copterhealth::io {
 
-/// The columns of a log's flight.csv (a contract: extend, never rename).
-std::vector<std::string> log_flight_columns();
-void write_log_flight_header(std::ostream& out);
-void write_log_flight_row(std::ostream& out, const evaluation::LogStep& step);
+/// The columns of a log's flight.csv (a contract: extend, never rename), ending with
+/// H_pred_<N>s for each of `horizons` (flight_csv.hpp's prediction columns).
+std::vector<std::string> log_flight_columns(std::span<const double> horizons = {});
+void write_log_flight_header(std::ostream& out, std::span<const double> horizons = {});
+/// One row; `horizons`: the number of H_pred columns of the header.
+void write_log_flight_row(std::ostream& out, const evaluation::LogStep& step, std::size_t horizons = 0);
 
 nlohmann::json to_json(const evaluation::LogSummary& summary, const evaluation::LogEvaluationSettings& settings);
 

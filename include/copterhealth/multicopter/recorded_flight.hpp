@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "copterhealth/core/types.hpp"
+#include "copterhealth/multicopter/tracking_prediction.hpp"
 
 namespace copterhealth::multicopter {
 
@@ -89,6 +90,10 @@ struct RecordedFlight {
   /// own valid interval only; empty when the log has none.
   std::vector<Scalar> range_down;
   RangeFinderParameters range_finder;
+  /// The autopilot's position loop, for predicting the health (tracking_prediction.hpp): the log's
+  /// own gains where it has them, else PX4's defaults; `position_loop_source` says which.
+  PositionLoopGains position_loop;
+  std::string position_loop_source = "PX4 defaults";
   std::vector<Triple> attitude;          // roll, pitch, yaw [rad] of the autopilot (initialisation)
   std::vector<Triple> setpoint;          // position setpoints in the same NED frame; NaN per axis
   std::vector<Triple> autopilot_position;  // the autopilot's position estimate, same frame
