@@ -18,6 +18,14 @@ std::optional<std::string> ForecastSettings::problem() const {
   return std::nullopt;
 }
 
+std::optional<std::string> ForecastSettings::problem(double step) const {
+  if (auto found = problem()) return found;
+  const std::vector<long> steps = horizon_steps(step);
+  for (std::size_t i = 1; i < steps.size(); ++i)
+    if (steps[i] <= steps[i - 1]) return "horizons must be at least one step (" + std::to_string(step) + " s) apart";
+  return std::nullopt;
+}
+
 std::vector<long> ForecastSettings::horizon_steps(double T) const {
   std::vector<long> steps;
   for (double horizon : horizons) steps.push_back(std::max(1L, std::lround(horizon / T)));

@@ -290,7 +290,8 @@ void apply_log_setting(LogEvaluationSettings& settings, const std::string& key, 
     }
     health::ForecastSettings forecast = settings.forecast;
     forecast.horizons = horizons;
-    if (const auto problem = forecast.problem()) throw InputError("", 0, "--set " + key, *problem);
+    if (const auto problem = forecast.problem(multicopter::TrackingPredictor::kPredictionStep))
+      throw InputError("", 0, "--set " + key, *problem);
     settings.forecast = forecast;
     return;
   }

@@ -242,7 +242,7 @@ void read_anomalies(const YAML::Node& node, const std::string& file, Scenario& s
             [](const auto& a, const auto& b) { return a.start < b.start; });
 }
 
-void read_health(MapReader map, multicopter::HealthSettings& health) {
+void read_health(MapReader map, multicopter::HealthSettings& health, double T) {
   health.set.eps = checked(map, "eps", health.set.eps, positive, "> 0 [m]");
   health.window = checked(map, "window", health.window, positive, "> 0 [s]");
   health::ForecastSettings& forecast = health.forecast;
@@ -257,7 +257,7 @@ void read_health(MapReader map, multicopter::HealthSettings& health) {
       map.fail(particles, map.field("prediction_particles"), "must be a whole number in [1, 100000]");
     forecast.particles = static_cast<int>(count);
   }
-  if (const auto problem = forecast.problem()) map.fail(map.node(), map.field("horizons"), *problem);
+  if (const auto problem = forecast.problem(T)) map.fail(map.node(), map.field("horizons"), *problem);
   if (const YAML::Node region = map.take("region"))
     if (!region.IsScalar() || !health::parse(region.Scalar(), health.set.region))
       map.fail(region, map.field("region"), "expected ball or box");
@@ -502,7 +502,7 @@ Scenario parse_scenario(std::string_view text, const std::string& source,
   if (map.has("initial_state"))
     read_initial_state(MapReader(map.take("initial_state"), "initial_state", source), scenario.initial_state);
   if (map.has("anomalies")) read_anomalies(map.take("anomalies"), source, scenario);
-  if (map.has("health")) read_health(MapReader(map.take("health"), "health", source), scenario.health);
+  if (map.has("health")) read_health(MapReader(map.take("health"), "health", source), scenario.health, scenario.T);
   if (map.has("estimator"))
     read_estimator(MapReader(map.take("estimator"), "estimator", source), scenario.estimator);
   map.finish();

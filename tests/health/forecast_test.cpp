@@ -48,6 +48,9 @@ TEST(ForecastSettings, NamesWhatIsWrong) {
   EXPECT_NE(settings.problem()->find("increase"), std::string::npos);
   settings.horizons = {0.0};
   EXPECT_NE(settings.problem()->find("positive"), std::string::npos);
+  settings.horizons = {0.001, 0.002};  // valid, but one step of 10 ms apart they are the same
+  EXPECT_FALSE(settings.problem());
+  EXPECT_NE(settings.problem(0.01)->find("apart"), std::string::npos);
   settings.horizons = {};
   EXPECT_FALSE(settings.problem());
   EXPECT_FALSE(settings.enabled());

@@ -29,8 +29,10 @@ struct ForecastSettings {
   /// The horizons and the interval in steps of T [s] (rounded, at least one step).
   std::vector<long> horizon_steps(double T) const;
   long interval_steps(double T) const;
-  /// What is wrong with the settings, or empty.
+  /// What is wrong with the settings, or empty; with a step [s], also horizons that round to the
+  /// same number of steps.
   std::optional<std::string> problem() const;
+  std::optional<std::string> problem(double step) const;
 };
 
 /// H_N for each horizon of the settings, in their order (count of them; none: count 0).
