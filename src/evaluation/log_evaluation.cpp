@@ -786,7 +786,7 @@ LogEvaluation evaluate_recorded_flight(const RecordedFlight& flight, const LogEv
       setpoint_t = readings.t;
       setpoint_then = step.reference;
     }
-    if (predictor.due(readings.t)) {  // timed on its own, as it would run beside the filter
+    if (predictor.due(readings.t)) {  // outside the step's timer: it would run beside the filter
       for (int j = 0; j < kModeCount; ++j) {
         modes[j].weight = imm.mode_probabilities()[j];
         modes[j].mean << imm.mode_mean(j).segment<3>(kPn), imm.mode_mean(j).segment<3>(kVn) - setpoint_velocity;

@@ -66,7 +66,7 @@ HealthOfStep RecordedStepEstimator::add(const multicopter::StepRecord& step) {
   ++steps_;
   EvaluatedStep evaluated = evaluated_step(step, estimate_, evaluator_.has_truth());
   timer_.stop();
-  predictor_.add(evaluated, step, *observer_, evaluator_, step.mission);  // timed on its own
+  predictor_.add(evaluated, step, *observer_, evaluator_, step.mission);  // outside the step's timer
   timer_.start();
   const HealthOfStep health = evaluator_.add(evaluated);
   timer_.stop();

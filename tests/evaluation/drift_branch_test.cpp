@@ -19,7 +19,9 @@ struct RampFlight {
 };
 
 RampFlight fly_ramp(bool drift_branch) {
-  const auto scenario = io::load_scenario("ramp", {{"estimator.drift_branch", drift_branch ? "true" : "false"}});
+  // Identification only: without the predicted health, which costs more than the flight.
+  const auto scenario = io::load_scenario(
+      "ramp", {{"estimator.drift_branch", drift_branch ? "true" : "false"}, {"health.horizons", "[]"}});
   const auto flight = fly_and_evaluate(scenario, 1, "modified_imm");
   const auto& intervals = status_intervals(scenario);
   RampFlight out;
@@ -54,7 +56,7 @@ TEST(DriftBranch, SeesTheSlowGpsDriftAndLetsGoAfterIt) {
 /// The identification accuracy of the modified IMM with the drift branch on `marginal` in the
 /// healthy interval after the GPS noise (20-30 s).
 double marginal_after_gps_noise(std::uint64_t seed) {
-  const auto scenario = io::load_scenario("marginal", {{"estimator.drift_branch", "true"}});
+  const auto scenario = io::load_scenario("marginal", {{"estimator.drift_branch", "true"}, {"health.horizons", "[]"}});
   const auto flight = fly_and_evaluate(scenario, seed, "modified_imm");
   const auto& intervals = status_intervals(scenario);
   for (std::size_t i = 0; i < intervals.size(); ++i)

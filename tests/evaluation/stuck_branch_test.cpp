@@ -10,8 +10,9 @@ namespace {
 
 /// Identification accuracy of the modified IMM in the barometer-lost and GPS-lost intervals.
 std::pair<double, double> lost_interval_accuracy(bool stuck_branch) {
+  // Identification only: without the predicted health, which costs more than the flight.
   const auto scenario = io::load_scenario(
-      "paper", {{"estimator.stuck_branch", stuck_branch ? "true" : "false"}});
+      "paper", {{"estimator.stuck_branch", stuck_branch ? "true" : "false"}, {"health.horizons", "[]"}});
   const auto flight = fly_and_evaluate(scenario, 1, "modified_imm");
   const auto& intervals = status_intervals(scenario);
   double baro = -1, gps = -1;
