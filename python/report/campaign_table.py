@@ -21,6 +21,10 @@ COLUMNS = [
     ("detection_delay", "mean delay [s]", 2),
     ("brier", "Brier H", 4),
     ("brier_threshold", "Brier 0/1", 4),
+    # The predicted health at the longest horizon (docs/health-prediction.md): its Brier score
+    # and by how much it beats H(k) as the forecast of the same event.
+    ("brier_pred", "Brier H_N", 4),
+    ("brier_pred_gain_current_H", "H - H_N", 4),
 ]
 
 
@@ -50,7 +54,8 @@ def table(summary):
     for point in points:
         for estimator, metrics in point["estimators"].items():
             row = [str(point["sweep"][k]) for k in keys] + [estimator]
-            row += [cell(metrics[name], digits) for name, _, digits in COLUMNS]
+            # A summary from before a metric existed has none: its cell is empty.
+            row += [cell(metrics.get(name, {}), digits) for name, _, digits in COLUMNS]
             lines.append("| " + " | ".join(row) + " |")
     return "\n".join(lines)
 

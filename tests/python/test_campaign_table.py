@@ -44,6 +44,7 @@ def test_one_row_per_point_and_estimator_with_mean_and_ci_half_width(tmp_path):
     modified_cells = [c.strip() for c in rows[2].strip("|").split("|")]
     assert ekf_cells[:4] == ["drop", "ekf", "1.000 ± 0.100", "—"]
     assert modified_cells[3] == "0.981 ± 0.004"
+    assert modified_cells[-2:] == ["—", "—"]  # no predicted health in this summary
     assert "paper scenario, 10 runs per cell, campaign seed 1" in result.stdout
 
 
