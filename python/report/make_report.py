@@ -841,10 +841,16 @@ FIGURES = (
 )
 
 
+# The figures of the predicted health, drawn only for a run that predicted it (health.horizons).
+PREDICTION_FIGURES = ("predicted_health", "prediction_reliability")
+
+
 def figures_for(run):
-    """The FIGURES entries about at least one estimator of the run (file, paper, caption, method)."""
+    """The FIGURES entries about at least one estimator of the run (file, paper, caption, method),
+    the predicted health's only when a flight.csv has its columns."""
+    predicted = any(name.startswith("H_pred_") for data in run.flights.values() for name in data)
     return [(name, paper, caption, method) for name, paper, caption, method, about in FIGURES
-            if any(e in run.estimators for e in about)]
+            if any(e in run.estimators for e in about) and (predicted or method not in PREDICTION_FIGURES)]
 
 
 def make_figures(run, dpi=150, progress=None):

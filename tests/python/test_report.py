@@ -39,6 +39,7 @@ FLIGHT_HEADER = ("k,t,mode_true,anomaly,px,py,pz,y_px,y_py,y_pz,est_px,est_py,es
                  "H_threshold,pM_x,pM_y,pM_z").split(",")
 # A column appended by a later version: the report must select by name and ignore it.
 EXTRA_COLUMN = "future_column"
+PREDICTION_COLUMNS = ["H_pred_1s", "H_pred_5s"]
 ESTIMATORS = ("ekf", "classic_imm", "modified_imm")
 SCENARIO_YAML = ("name: synthetic\n# a comment with <angle brackets> & an ampersand\n"
                  "duration: 3\nT: 0.01\n")
@@ -57,7 +58,7 @@ def _write_flight(directory, estimator, rng):
     H = np.clip(1.0 - 0.8 * (t > 2.0) + rng.normal(0.0, 0.02, STEPS), 0.0, 1.0)
     rule = (np.linalg.norm(estimate - mission, axis=1) <= 0.3).astype(int)
     is_imm = estimator != "ekf"
-    lines = [",".join(FLIGHT_HEADER + [EXTRA_COLUMN])]
+    lines = [",".join(FLIGHT_HEADER + [EXTRA_COLUMN] + PREDICTION_COLUMNS)]
     for i in range(STEPS):
         if is_imm:
             mu = np.full(4, 0.02)
@@ -72,7 +73,8 @@ def _write_flight(directory, estimator, rng):
                  + ["%.17g" % variance[i], "0", "0", "%.17g" % variance[i], "0",
                     "%.17g" % variance[i]]
                  + mu_cells + [recognised, "%.17g" % H[i], str(rule[i])]
-                 + ["%.17g" % v for v in mission[i]] + ["x"])
+                 + ["%.17g" % v for v in mission[i]] + ["x"]
+                 + ["%.17g" % min(H[i], 0.9), "%.17g" % min(H[i], 0.8)])
         lines.append(",".join(cells))
     (directory / estimator).mkdir(parents=True)
     (directory / estimator / "flight.csv").write_text("\n".join(lines) + "\n")
@@ -107,6 +109,9 @@ def _estimator_metrics(estimator, accuracy):
         "brier_threshold": 0.25,
         "reliability": reliability,
         "mean_H_per_interval": [0.99, 0.98, 0.2],
+        "prediction": [{"horizon": h, "column": "H_pred_%gs" % h, "forecasts": 3, "event_rate": 0.67,
+                        "brier": 0.1, "brier_current_H": 0.12, "brier_threshold": 0.3,
+                        "reliability": reliability} for h in (1.0, 5.0)],
         "time_per_cycle_us": {"ekf": 3.5, "classic_imm": 20.25, "modified_imm": 22.75}[estimator],
     }
 
@@ -154,7 +159,8 @@ def test_every_figure_is_a_png(report):
                 "fig08_estimation_error_shs_vs_scs.png", "fig09_mode_probabilities.png",
                 "fig10_recognised_modes.png", "fig11_health_degree_modified_imm.png",
                 "fig12_health_degree_ekf.png", "fig13_threshold_rule.png",
-                "reliability_diagram.png", "confusion_matrices.png"}
+                "reliability_diagram.png", "confusion_matrices.png", "predicted_health.png",
+                "prediction_reliability.png"}
     assert set(names) == expected
     for name in names:
         data = (outdir / "figures" / name).read_bytes()
@@ -326,6 +332,23 @@ def test_brier_mismatch_is_noted(tmp_path):
     (outdir / "metrics.json").write_text(json.dumps(changed))
     run = make_report.RunData(str(outdir))
     assert any(note.startswith("ekf: brier_threshold recomputed") for note in run.notes)
+
+
+def test_a_run_without_predictions_draws_no_prediction_figure(tmp_path):
+    # health.horizons: [] gives flight.csv without H_pred columns: the two figures are left out,
+    # not drawn as placeholders, and the report succeeds.
+    outdir = tmp_path / "unpredicted"
+    build_outdir(outdir)
+    for estimator in ESTIMATORS:
+        path = outdir / estimator / "flight.csv"
+        rows = [line.split(",") for line in path.read_text().splitlines()]
+        path.write_text("\n".join(",".join(row[:-len(PREDICTION_COLUMNS)]) for row in rows) + "\n")
+    completed = subprocess.run([sys.executable, str(SCRIPT), str(outdir)], capture_output=True,
+                               text=True, timeout=120)
+    assert completed.returncode == 0, completed.stderr
+    drawn = {p.name for p in (outdir / "figures").iterdir()}
+    assert "predicted_health.png" not in drawn and "prediction_reliability.png" not in drawn
+    assert "fig11_health_degree_modified_imm.png" in drawn
 
 
 def test_one_estimator_at_the_top_gets_its_figures_only(tmp_path):
