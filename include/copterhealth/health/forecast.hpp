@@ -44,7 +44,7 @@ struct Forecast {
 /// The number of trajectories each stratum (mode) gets out of `particles`: systematic
 /// allocation in proportion to the weights (offset 1/2, so deterministic), which gives a stratum
 /// of weight w either floor(w M) or ceil(w M) trajectories. Weights must be finite and >= 0 with a
-/// positive sum; a stratum of weight below 1/(2M) may get none.
+/// positive sum; a stratum of weight below 1/M may get none.
 std::vector<int> allocate_particles(std::span<const double> weights, int particles);
 
 /// Turns first exits into H_N. For each stratum (mode j of weight w_j) in turn, begin() and then
