@@ -18,6 +18,11 @@ build/copterhealth "${campaign[@]}" --threads 2 --out "$out/threads"
 # OpenMPI refuses to start as root unless told; CI containers run as root.
 mpirun --allow-run-as-root --oversubscribe -np 2 build-mpi/copterhealth "${campaign[@]}" --threads 1 --out "$out/mpi"
 cmp "$out/threads/summary.json" "$out/mpi/summary.json"
-# runs.csv: identical but for the last column, time_per_cycle_us (wall clock).
-cmp <(sed 's/,[^,]*$//' "$out/threads/runs.csv") <(sed 's/,[^,]*$//' "$out/mpi/runs.csv")
+# runs.csv: identical but for the column time_per_cycle_us (wall clock), found by its name (the
+# swept values here hold no comma, so the cells split at every comma).
+without_time() {
+  awk -F, -v OFS=, 'NR == 1 { for (i = 1; i <= NF; ++i) if ($i == "time_per_cycle_us") skip = i }
+    { line = ""; for (i = 1; i <= NF; ++i) if (i != skip) line = line (line == "" ? "" : OFS) $i; print line }' "$1"
+}
+cmp <(without_time "$out/threads/runs.csv") <(without_time "$out/mpi/runs.csv")
 echo "MPI check: summary.json byte-identical (mpirun -np 2 vs 2 threads) in $((SECONDS - started)) s"
