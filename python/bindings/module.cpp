@@ -148,6 +148,12 @@ py::dict simulate(const py::object& scenario_name, std::optional<std::uint64_t> 
 // ---------------------------------------------------------------------------------------------
 // evaluate
 
+/// One row of the H_pred array: H_N for each of `horizons` horizons, NaN where `forecast` has none.
+void append_prediction(std::vector<double>& H_pred, const health::Forecast& forecast, std::size_t horizons) {
+  for (std::size_t h = 0; h < horizons; ++h)
+    H_pred.push_back(static_cast<int>(h) < forecast.count ? forecast.H[h] : std::nan(""));
+}
+
 /// The estimator's outputs, step by step.
 struct EvaluationColumns {
   std::vector<double> t, x_est, mu, H, H_threshold, H_pred;
@@ -163,8 +169,7 @@ struct EvaluationColumns {
     mode_id.push_back(estimate.statuses ? estimate.statuses->recognised : -1);
     H.push_back(health.H);
     H_threshold.push_back(health.H_threshold);
-    for (std::size_t h = 0; h < horizons.size(); ++h)
-      H_pred.push_back(static_cast<int>(h) < health.H_pred.count ? health.H_pred.H[h] : std::nan(""));
+    append_prediction(H_pred, health.H_pred, horizons.size());
   }
   py::dict to_dict() const {
     py::dict out;
@@ -304,8 +309,7 @@ py::dict evaluate_log(const std::string& path, const std::string& compass, const
       mode_id.push_back(step.mode_id);
       H.push_back(step.H);
       H_threshold.push_back(step.H_threshold);
-      for (std::size_t h = 0; h < horizons.size(); ++h)
-        H_pred.push_back(static_cast<int>(h) < step.H_pred.count ? step.H_pred.H[h] : std::nan(""));
+      append_prediction(H_pred, step.H_pred, horizons.size());
       position_std.insert(position_std.end(), step.position_std.data(), step.position_std.data() + 3);
       pM.insert(pM.end(), step.reference.data(), step.reference.data() + 3);
       sources.push_back(step.reference_source);

@@ -135,21 +135,25 @@ void FlightPredictor::add(EvaluatedStep& evaluated, const StepRecord& step, cons
                           const FlightEvaluator& evaluator, const MissionPoint* hold) {
   const bool due = predictor_.due(step.k), opens_window = predictor_.enabled() && evaluator.opens_window(step.t);
   if (!(due || opens_window) || !observer.mode_estimates(modes_)) return;
-  if (due) {
+  const auto timed = [this](auto&& prediction) {  // one prediction, one record of the timer
     timer_.start();
-    forecast_ = predictor_.predict(step.k, modes_, step.y, Random::derive_seed(prediction_seed_, step.k), hold);
+    auto result = prediction();
     timer_.stop();
     timer_.record();
+    return result;
+  };
+  if (due) {
+    forecast_ = timed([&] {
+      return predictor_.predict(step.k, modes_, step.y, Random::derive_seed(prediction_seed_, step.k), hold);
+    });
     evaluated.forecast = &forecast_;
   }
   if (opens_window) {
     // A window the flight ends in is forecast over the steps it has (at least this one).
     const long steps = std::max(1L, std::min(window_steps_, last_step_ - step.k + 1));
-    timer_.start();
-    evaluated.window_strict =
-        predictor_.predict_window(step.k, steps, modes_, step.y, Random::derive_seed(window_seed_, step.k), hold);
-    timer_.stop();
-    timer_.record();
+    evaluated.window_strict = timed([&] {
+      return predictor_.predict_window(step.k, steps, modes_, step.y, Random::derive_seed(window_seed_, step.k), hold);
+    });
   }
 }
 
